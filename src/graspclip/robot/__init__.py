@@ -1,0 +1,1 @@
+"""graspclip.robot"""

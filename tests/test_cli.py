@@ -1,0 +1,51 @@
+import subprocess
+import sys
+
+import pytest
+
+from graspclip.cli import main
+from graspclip.commands import COMMAND_MODULES
+
+ISSUE_COMMANDS = {"data", "train", "eval", "predict", "benchmark", "sim", "serve"}
+
+
+def test_every_issue_command_is_registered():
+    assert ISSUE_COMMANDS <= set(COMMAND_MODULES)
+
+
+@pytest.mark.parametrize("name", COMMAND_MODULES)
+def test_subcommand_help(name, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([name, "--help"])
+    assert exc.value.code == 0
+    assert "usage: graspclip" in capsys.readouterr().out
+
+
+def test_top_level_help_lists_commands(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ISSUE_COMMANDS)
+
+
+@pytest.mark.parametrize("argv", [["predict", "--no-such-flag"], ["no-such-command"]])
+def test_usage_errors_are_one_line_and_nonzero(argv):
+    # A real process: the user sees one line on stderr, no traceback, and a non-zero status.
+    proc = subprocess.run([sys.executable, "-m", "graspclip.cli", *argv], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().count("\n") == 0 and proc.stderr.startswith("graspclip")
+
+
+def test_verbose_shows_traceback(monkeypatch, capsys):
+    import graspclip.commands.train as train_cmd
+    from graspclip.errors import GraspclipError
+
+    def boom(args):
+        raise GraspclipError("bad config")
+
+    monkeypatch.setattr(train_cmd, "run", boom)
+    assert main(["train"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == "graspclip: error: bad config"
+    assert main(["--verbose", "train"]) == 1
+    assert "Traceback" in capsys.readouterr().err

@@ -1,0 +1,82 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from graspclip.grasp import Grasp, angle_difference
+from graspclip.maps import GraspMapCodec
+
+CODEC = GraspMapCodec()
+
+
+@given(st.floats(60, 260), st.floats(60, 260), st.floats(-1.6, 1.6), st.floats(24, 140), st.floats(12, 30),
+       st.sampled_from([1.0, 0.5, 0.25]))
+@settings(max_examples=60, deadline=None)
+def test_encode_decode_round_trip(x, y, theta, width, height, scale):
+    """An isolated grasp comes back within one bin, one map pixel and 5 % of its width."""
+    size = (320, 320)
+    map_size = (int(320 * scale), int(320 * scale))
+    g = Grasp(x, y, theta, width, height)
+    maps = CODEC.encode([g], size, map_size)
+    (out,) = CODEC.decode(maps["quality"], maps["angle"], maps["width"], size, top_k=1)
+    assert angle_difference(out.theta, g.theta) <= CODEC.bin_size + 1e-9
+    assert math.hypot(out.x - g.x, out.y - g.y) <= 1.0 / scale * math.sqrt(2) + 1e-6
+    assert abs(out.width - g.width) <= 0.05 * g.width
+    assert out.height == CODEC.jaw_height
+
+
+def test_width_scale_shared_between_encode_and_decode():
+    # The GR-ConvNet bug: trained /112, decoded x150. Here both sides read codec.max_width.
+    codec = GraspMapCodec(max_width=100.0)
+    g = Grasp(50, 50, 0.0, 60, 20)
+    maps = codec.encode([g], (100, 100))
+    assert maps["width"].max() == pytest.approx(0.6)
+    (out,) = codec.decode(maps["quality"], maps["angle"], maps["width"], (100, 100))
+    assert out.width == pytest.approx(60, rel=0.01)
+
+
+def test_overlapping_grasps_do_not_overwrite():
+    a = Grasp(50, 50, 0.0, 60, 20)
+    b = Grasp(50, 50, math.pi / 2 - 0.01, 30, 20)
+    maps = CODEC.encode([a, b], (100, 100))
+    centre_bins = np.nonzero(maps["angle"][:, 50, 50])[0]
+    assert set(centre_bins) == {CODEC.angle_to_bin(a.theta), CODEC.angle_to_bin(b.theta)}
+    assert maps["width"][50, 50] == pytest.approx((60 + 30) / 2 / CODEC.max_width)
+
+
+def test_top_k_peaks_are_separated_and_ranked():
+    grasps = [Grasp(60, 60, 0.0, 40, 20), Grasp(200, 200, 1.0, 40, 20), Grasp(60, 220, -1.0, 40, 20)]
+    maps = CODEC.encode(grasps, (320, 320), (160, 160))
+    maps["quality"][100:, :] *= 0.5  # make the ranking unambiguous: the upper grasp first
+    out = CODEC.decode(maps["quality"], maps["angle"], maps["width"], (320, 320), top_k=5)
+    assert len(out) >= 3
+    assert out[0].score >= out[1].score >= out[2].score
+    assert math.hypot(out[0].x - 60, out[0].y - 60) < 3
+    for i, p in enumerate(out):
+        for q in out[i + 1:]:
+            assert math.hypot(p.x - q.x, p.y - q.y) >= CODEC.peak_min_distance - 1e-6
+
+
+def test_tiny_and_offimage_grasps():
+    maps = CODEC.encode([Grasp(10, 10, 0, 1, 1)], (80, 80), (20, 20))
+    assert maps["quality"].sum() >= 1  # the centre pixel is always marked
+    maps = CODEC.encode([Grasp(-50, -50, 0, 10, 10)], (80, 80), (20, 20))
+    assert maps["quality"].sum() == 0
+
+
+def test_shape_errors():
+    with pytest.raises(ValueError, match="uniform"):
+        CODEC.encode([], (100, 100), (50, 25))
+    q = np.zeros((10, 10))
+    with pytest.raises(ValueError, match="shapes"):
+        CODEC.decode(q, np.zeros((12, 10, 10)), q, (10, 10))
+    with pytest.raises(ValueError):
+        CODEC.decode(q, np.zeros((120, 10, 10)), q, (10, 10), top_k=0)
+
+
+def test_codec_dict_round_trip():
+    c = GraspMapCodec(max_width=90.0)
+    assert GraspMapCodec.from_dict(c.to_dict()) == c
+    with pytest.raises(ValueError, match="unknown"):
+        GraspMapCodec.from_dict({"bogus": 1})
