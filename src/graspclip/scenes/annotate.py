@@ -65,6 +65,7 @@ def project_grasps(grasps_obj: np.ndarray, position: np.ndarray, quaternion: np.
     centre_uv, a_uv, b_uv, depth = uv[:n], uv[n:2 * n], uv[2 * n:], z[:n]
     d = b_uv - a_uv
     theta = np.arctan2(-d[:, 1], d[:, 0])  # minus: image y points down, theta is CCW on screen
+    theta = (theta + np.pi / 2) % np.pi - np.pi / 2  # a parallel-jaw grasp is symmetric: [-pi/2, pi/2)
     px_per_m = intrinsics[0, 0] / depth
     return ProjectedGrasps(centre_uv, theta, np.hypot(d[:, 0], d[:, 1]), jaw_size_m * px_per_m,
                            finger_thickness_m * px_per_m, centres_w[:, 2], depth)
