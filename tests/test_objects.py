@@ -1,0 +1,142 @@
+"""The procedural tool library: API, determinism, frames, sizes and grasp annotations."""
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, MultiPoint, Point
+from shapely.ops import unary_union
+
+from graspclip.errors import GraspclipError
+from graspclip.objects import (CATEGORY_PARTS, GRIPPER_STROKE, INSTANCE_COUNTS, ObjectGrasp, UPRIGHT_CATEGORIES, get_instance,
+                               instances_of, library)
+from graspclip.objects import instances as library_module
+from graspclip.objects.registry import SPECS
+
+LIB = library()
+BUILT = [c for c in CATEGORY_PARTS if c in SPECS]
+MATERIALS = {"wood", "plastic", "metal", "ceramic", "glass"}
+CENTRE_TOL = 0.004  # m: a grasp's centre vs the middle of the part's span along its closing axis
+
+# Real-world sizes: the longest horizontal side (m) and the mass (kg) an instance may have.
+SIZE_RANGES = {"knife": (0.19, 0.34), "spoon": (0.14, 0.21), "fork": (0.16, 0.22), "hammer": (0.27, 0.36),
+               "mug": (0.09, 0.14)}
+MASS_RANGES = {"knife": (0.03, 0.3), "spoon": (0.005, 0.25), "fork": (0.005, 0.2), "hammer": (0.25, 1.2),
+               "mug": (0.08, 0.6)}
+
+
+def test_ids_counts_and_order():
+    ids = [i.instance_id for i in LIB]
+    assert ids == sorted(ids) and len(set(ids)) == len(ids)
+    for c in BUILT:
+        insts = instances_of(c)
+        assert [i.instance_id for i in insts] == [f"{c}_{k:02d}" for k in range(INSTANCE_COUNTS[c])]
+        assert all(i.category == c for i in insts)
+
+
+def test_deterministic_rebuild():
+    before = [(i.instance_id, dict(i.params), i.grasps) for i in LIB]
+    library_module.library.cache_clear()
+    library_module._by_id.cache_clear()
+    try:
+        after = [(i.instance_id, dict(i.params), i.grasps) for i in library_module.library()]
+    finally:
+        library_module.library.cache_clear()
+        library_module._by_id.cache_clear()
+    assert before == after
+
+
+def test_unknown_ids_are_clear_errors():
+    with pytest.raises(GraspclipError, match="knife_99"):
+        get_instance("knife_99")
+    with pytest.raises(GraspclipError, match="categories"):
+        get_instance("spaceship_00")
+    with pytest.raises(GraspclipError, match="unknown category"):
+        instances_of("spaceship")
+    iid = LIB[0].instance_id
+    assert get_instance(iid).instance_id == iid and get_instance(iid) is get_instance(iid)
+
+
+def test_instances_vary_within_a_category():
+    for c in BUILT:
+        insts = instances_of(c)
+        sizes = {tuple(np.round(i.half_extents, 4)) for i in insts}
+        assert len(sizes) == len(insts), c
+        colours = {p.material.rgb for i in insts for p in i.pieces}
+        assert len(colours) >= len(insts), c
+
+
+@pytest.mark.parametrize("inst", LIB, ids=lambda i: i.instance_id)
+def test_frame_size_mass_material(inst):
+    lo, hi = inst.bounds
+    assert lo[2] == pytest.approx(0.0, abs=1e-9)  # resting on the table
+    assert (lo[:2] + hi[:2]) == pytest.approx([0.0, 0.0], abs=1e-9)  # footprint centred
+    assert np.allclose(inst.half_extents, (hi - lo) / 2)
+    longest = 2 * max(inst.half_extents[:2])
+    lo_size, hi_size = SIZE_RANGES.get(inst.category, (0.05, 0.6))
+    assert lo_size <= longest <= hi_size, f"{inst.instance_id}: {longest:.3f} m"
+    lo_mass, hi_mass = MASS_RANGES.get(inst.category, (0.005, 4.0))
+    assert lo_mass <= inst.mass <= hi_mass, f"{inst.instance_id}: {inst.mass:.3f} kg"
+    assert inst.material in MATERIALS
+    assert set(inst.part_materials) == set(CATEGORY_PARTS[inst.category])
+    if inst.category not in UPRIGHT_CATEGORIES:
+        assert inst.half_extents[0] >= inst.half_extents[1]  # long axis along +x
+
+
+def _footprint(inst, part, z):
+    """Top view of the part's pieces at height z (a pinch on a wall ignores the bottom below it)."""
+    hulls = [MultiPoint(p.surface_points()[:, :2]).convex_hull for p in inst.pieces
+             if p.part == part and p.bounds()[0][2] <= z <= p.bounds()[1][2]]
+    return unary_union(hulls)
+
+
+@pytest.mark.parametrize("inst", LIB, ids=lambda i: i.instance_id)
+def test_grasps_sit_on_and_across_their_part(inst):
+    assert len(inst.grasps) >= 10
+    assert {g.part for g in inst.grasps} == set(inst.parts)
+    z_range = {part: (min(p.bounds()[0][2] for p in inst.pieces if p.part == part),
+                      max(p.bounds()[1][2] for p in inst.pieces if p.part == part)) for part in inst.parts}
+    for g in inst.grasps:
+        assert isinstance(g, ObjectGrasp) and -math.pi / 2 <= g.theta < math.pi / 2
+        assert 0 < g.width <= GRIPPER_STROKE
+        assert z_range[g.part][0] <= g.z <= z_range[g.part][1], g
+        axis = np.array([math.cos(g.theta), math.sin(g.theta)])
+        c = np.array([g.x, g.y])
+        jaws = [c - axis * g.width / 2, c + axis * g.width / 2]
+        foot = _footprint(inst, g.part, g.z)
+        # The fingers start outside the part, on either side of it ...
+        assert not any(foot.contains(Point(*j)) for j in jaws), (inst.instance_id, g)
+        # ... and what lies between them is the part, centred between the fingers.
+        between = foot.intersection(LineString(jaws))
+        assert not between.is_empty, (inst.instance_id, g)
+        t = [float(np.dot(np.array(pt) - c, axis)) for geom in getattr(between, "geoms", [between])
+             for pt in geom.coords]
+        assert abs((min(t) + max(t)) / 2) <= CENTRE_TOL, (inst.instance_id, g, min(t), max(t))
+
+
+def test_grasps_are_distinct_and_spread_along_parts():
+    for inst in LIB:
+        for part in inst.parts:
+            poses = {(round(g.x, 4), round(g.y, 4), round(g.z, 4), round(g.theta, 3)) for g in inst.grasps_on(part)}
+            assert len(poses) == len(inst.grasps_on(part)) >= 2, (inst.instance_id, part)
+            if inst.category not in UPRIGHT_CATEGORIES:  # elongated parts: grasps at several places
+                assert len({(x, y) for x, y, _, _ in poses}) >= 2, (inst.instance_id, part)
+
+
+def test_grasps_on_unknown_part_raises():
+    inst = LIB[0]
+    with pytest.raises(GraspclipError, match="no part"):
+        inst.grasps_on("antenna")
+    with pytest.raises(GraspclipError, match="antenna"):
+        inst.tasks_for(ObjectGrasp(0, 0, 0, 0, 0.02, "antenna"))
+
+
+def test_tasks_come_from_the_ontology():
+    ontology = pytest.importorskip("graspclip.ontology")
+    if not hasattr(ontology, "load_ontology"):
+        pytest.skip("graspclip.ontology has no load_ontology yet")
+    ont = ontology.load_ontology()
+    for inst in LIB:
+        assert tuple(ont.categories[inst.category].parts) == inst.parts
+        for g in inst.grasps[:3]:
+            assert inst.tasks_for(g) == tuple(ont.tasks_for_part(inst.category, g.part))
