@@ -84,14 +84,17 @@ def test_unjittered_camera_axes_match_the_angle_convention():
     assert project(np.array([[0.3, 0, 0]]), k, t)[0][0, 0] == pytest.approx(320, abs=1e-6)
 
 
-def test_camera_jitter_stays_small():
+def test_camera_jitter_stays_small_and_keeps_the_table_centre_in_view():
     config = SceneConfig()
     for seed in range(20):
         pose = sample_camera_pose(np.random.default_rng(seed), config)
         optical_axis = -pose.rotation[:, 2]
         tilt = math.degrees(math.acos(-optical_axis[2]))
         assert tilt <= config.camera_tilt_jitter_deg + 1e-9
-        assert np.all(np.abs(pose.position - [0, 0, config.camera_height_m]) <= config.camera_pos_jitter_m + 1e-12)
+        assert np.linalg.norm(pose.position) == pytest.approx(config.camera_height_m, abs=2 * config.camera_pos_jitter_m)
+        # Where the optical axis meets the table: within the position jitter of the table centre.
+        hit = pose.position + optical_axis * (-pose.position[2] / optical_axis[2])
+        assert np.linalg.norm(hit[:2]) <= 2 * config.camera_pos_jitter_m
 
 
 def _footprint_boxes(poses, extents):

@@ -45,14 +45,19 @@ def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def sample_camera_pose(rng: np.random.Generator, config: SceneConfig) -> CameraPose:
-    """Straight down from ``camera_height_m``, with small position, tilt and roll jitter."""
-    position = np.array([0.0, 0.0, config.camera_height_m])
-    position += rng.uniform(-config.camera_pos_jitter_m, config.camera_pos_jitter_m, 3)
+    """Looking down at the table centre from ``camera_height_m``, with small tilt, roll and position jitter.
+
+    The tilt pivots about the table centre rather than the lens: a 3 degree tilt about the lens
+    would slide the view 4 cm at 0.8 m and push objects near the workspace edge out of the
+    image. The position then jitters by a few mm on top.
+    """
     roll = math.radians(rng.uniform(-config.camera_roll_jitter_deg, config.camera_roll_jitter_deg))
     tilt = math.radians(rng.uniform(0.0, config.camera_tilt_jitter_deg))
     tilt_dir = rng.uniform(0.0, 2 * math.pi)
     tilt_axis = np.array([math.cos(tilt_dir), math.sin(tilt_dir), 0.0])  # horizontal
     rotation = axis_angle_matrix(tilt_axis, tilt) @ axis_angle_matrix(np.array([0.0, 0.0, 1.0]), roll)
+    position = rotation[:, 2] * config.camera_height_m  # the optical axis (-z) passes the table centre
+    position += rng.uniform(-config.camera_pos_jitter_m, config.camera_pos_jitter_m, 3)
     return CameraPose(position, rotation)
 
 

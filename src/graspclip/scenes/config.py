@@ -14,7 +14,7 @@ class SceneConfig:
     """Everything that shapes a scene apart from its seed, instances and clutter level.
 
     Lengths in metres, angles in degrees, times in seconds. Defaults give a 320-px top-down
-    view of a 0.6 m x 0.6 m table area from 0.8 m, and a settle of at most 0.6 s simulated.
+    view of a 0.6 m x 0.6 m table area from 0.8 m, and a settle of at most 1.5 s simulated (stopping early once still).
     """
 
     image_size: int = 320
@@ -30,9 +30,9 @@ class SceneConfig:
     drop_height_m: float = 0.003  # light clutter: spawn this far above the table / support
     # ---- physics ------------------------------------------------------------------------
     timestep_s: float = 0.004
-    max_settle_s: float = 0.6
+    max_settle_s: float = 1.5  # heavy piles need ~0.8 s (median) to come to rest; light ones 0.06 s
     min_settle_s: float = 0.06  # never stop before this: spawned objects start at rest
-    settle_speed: float = 0.03  # m/s and rad/s: every body slower than this == settled
+    settle_speed: float = 0.02  # m/s: no point of any body faster than this == settled
     # ---- rendering ----------------------------------------------------------------------
     shadows: bool = True
     max_lights: int = 3

@@ -45,21 +45,33 @@ def body_states(model, data, body_ids: Sequence[int]) -> list[BodyState]:
     return states
 
 
+def _dof_address(model, body_id: int) -> int:
+    return int(model.jnt_dofadr[int(model.body_jntadr[body_id])])
+
+
 def drop_and_settle(model, data, body_ids: Sequence[int], poses: Sequence[SpawnPose], max_time: float,
-                    min_time: float, speed: float) -> SettleResult:
+                    min_time: float, speed: float, radii: Sequence[float]) -> SettleResult:
     """Place each body at its spawn pose (at rest) and simulate for at most ``max_time`` seconds.
 
-    Stops early once no body moves faster than ``speed`` (m/s linear, rad/s angular), but not
-    before ``min_time``: bodies spawned at rest are "still" before they have fallen.
+    Stops early once no point of any body moves faster than ``speed`` m/s, bounded by
+    ``|v| + |w| * radius`` with the body's ``radii`` (so a long tool turning slowly counts as
+    moving, a small one not), but not before ``min_time``: bodies spawned at rest are "still"
+    before they have fallen.
     """
     import mujoco
 
     mujoco.mj_resetData(model, data)
+    dofs = []
     for b, pose in zip(body_ids, poses):
         adr = free_joint_qpos_address(model, b)
         data.qpos[adr:adr + 3] = pose.position
         data.qpos[adr + 3:adr + 7] = pose.quaternion / np.linalg.norm(pose.quaternion)
+        dofs.append(_dof_address(model, b))
     data.qvel[:] = 0.0
+    # Free joint velocities: 3 linear then 3 angular per body.
+    lin = np.array([[d, d + 1, d + 2] for d in dofs], int).reshape(-1, 3)
+    ang = lin + 3
+    radius = np.asarray(radii, float)
     max_steps = int(round(max_time / model.opt.timestep))
     min_steps = int(round(min_time / model.opt.timestep))
     steps, settled = 0, False
@@ -67,7 +79,8 @@ def drop_and_settle(model, data, body_ids: Sequence[int], poses: Sequence[SpawnP
         n = min(STEPS_PER_CHECK, max_steps - steps)
         mujoco.mj_step(model, data, nstep=n)
         steps += n
-        if steps >= min_steps and (model.nv == 0 or float(np.abs(data.qvel).max()) < speed):
+        if steps >= min_steps and (len(dofs) == 0 or float(np.max(
+                np.linalg.norm(data.qvel[lin], axis=1) + np.linalg.norm(data.qvel[ang], axis=1) * radius)) < speed):
             settled = True
             break
     mujoco.mj_forward(model, data)  # positions, camera and geom poses consistent with qpos
