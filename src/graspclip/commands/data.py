@@ -1,14 +1,150 @@
-"""`graspclip data`: Generate, inspect and convert task-oriented grasp datasets."""
+"""`graspclip data`: generate, inspect and check task-oriented grasp datasets.
 
-from ..cli import NotYetImplemented
+    graspclip data generate --out DIR --scenes N --seed S [--workers K] [--image-size 320] [--clutter-mix 0.5]
+    graspclip data stats DIR [--json]
+    graspclip data show DIR --index I --out scene.png
+    graspclip data sheet DIR --out docs/scenes.png [--count 12] [--columns 4]
+    graspclip data verify DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from ..errors import GraspclipError
 
 NAME = "data"
-HELP = "Generate, inspect and convert task-oriented grasp datasets."
+HELP = "Generate, inspect and check task-oriented grasp datasets."
+EXIT_INTERRUPTED = 130  # the shell's code for Ctrl-C
 
 
-def configure(parser) -> None:
-    pass
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from ..data.generate import DEFAULT_CLUTTER_MIX, DEFAULT_IMAGE_SIZE
+
+    sub = parser.add_subparsers(dest="data_command", metavar="ACTION")
+    sub.required = True
+
+    g = sub.add_parser("generate", help="render a dataset of tabletop scenes (resumes an interrupted run)")
+    g.add_argument("--out", required=True, type=Path, help="dataset directory (created; an unfinished one resumes)")
+    g.add_argument("--scenes", required=True, type=_positive, help="number of scenes")
+    g.add_argument("--seed", type=int, default=0, help="decides splits, layouts and pixels (default 0)")
+    g.add_argument("--workers", type=_positive, default=min(2, os.cpu_count() or 1),
+                   help="parallel rendering processes (default: 2, or 1 on a single core)")
+    g.add_argument("--image-size", type=int, default=DEFAULT_IMAGE_SIZE, help="square image side in pixels")
+    g.add_argument("--clutter-mix", type=float, default=DEFAULT_CLUTTER_MIX,
+                   help="share of heavy-clutter scenes, 0..1 (default %(default)s)")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.set_defaults(data_handler=_generate)
+
+    s = sub.add_parser("stats", help="print a Table-I-like summary of a dataset")
+    s.add_argument("dir", type=Path)
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(data_handler=_stats)
+
+    sh = sub.add_parser("show", help="draw one scene with every instruction's ground-truth grasps")
+    sh.add_argument("dir", type=Path)
+    sh.add_argument("--index", type=int, required=True, help="scene index")
+    sh.add_argument("--out", type=Path, required=True, help="PNG to write")
+    sh.add_argument("--columns", type=_positive, default=4)
+    sh.set_defaults(data_handler=_show)
+
+    c = sub.add_parser("sheet", help="a contact sheet of scenes with their valid grasps, coloured by part")
+    c.add_argument("dir", type=Path)
+    c.add_argument("--out", type=Path, required=True, help="PNG to write")
+    c.add_argument("--count", type=_positive, default=12, help="scenes, spread evenly over the dataset")
+    c.add_argument("--columns", type=_positive, default=4)
+    c.set_defaults(data_handler=_sheet)
+
+    v = sub.add_parser("verify", help="check every file against the manifest and the split leakage rules")
+    v.add_argument("dir", type=Path)
+    v.set_defaults(data_handler=_verify)
 
 
 def run(args) -> int:
-    raise NotYetImplemented("`graspclip data` is not implemented yet (it arrives with the dataset issue (#3) and the import issue (#8)).")
+    return args.data_handler(args)
+
+
+def _generate(args) -> int:
+    from ..data.generate import GenerateConfig, generate_dataset
+
+    config = GenerateConfig(n_scenes=args.scenes, seed=args.seed, image_size=args.image_size,
+                            clutter_mix=args.clutter_mix)
+    try:
+        manifest = generate_dataset(args.out, config, workers=args.workers, progress=not args.no_progress,
+                                    log=lambda m: print(m, file=sys.stderr))
+    except KeyboardInterrupt:
+        print(f"graspclip: interrupted; {args.out} is resumable: rerun the same command to continue",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    counts = manifest["counts"]
+    print(f"{args.out}: {counts['scenes']} scenes, {counts['samples']} samples "
+          f"(see `graspclip data stats {args.out}`)")
+    return 0
+
+
+def _stats(args) -> int:
+    from ..data.stats import dataset_stats, format_table
+
+    stats = dataset_stats(args.dir)
+    print(json.dumps(stats, indent=2) if args.json else format_table(stats))
+    return 0
+
+
+def _reader(path: Path):
+    from ..data.reader import DatasetReader
+
+    return DatasetReader(path)
+
+
+def _save(image, out: Path) -> None:
+    from ..data.format import write_bytes_atomic
+    import io
+
+    buf = io.BytesIO()
+    image.save(buf, format="PNG", optimize=True)
+    write_bytes_atomic(out, buf.getvalue())
+    print(f"wrote {out} ({image.width}x{image.height})")
+
+
+def _show(args) -> int:
+    from ..data.show import scene_panels
+
+    reader = _reader(args.dir)
+    n = len(reader.annotations)
+    if not 0 <= args.index < n:
+        raise GraspclipError(f"--index {args.index} is out of range: {args.dir} has scenes 0..{n - 1}")
+    _save(scene_panels(reader, args.index, columns=args.columns), args.out)
+    return 0
+
+
+def _sheet(args) -> int:
+    from ..data.show import contact_sheet, spread
+
+    reader = _reader(args.dir)
+    _save(contact_sheet(reader, spread(len(reader.annotations), args.count), columns=args.columns), args.out)
+    return 0
+
+
+def _verify(args) -> int:
+    from ..data.splits import check_leakage
+
+    reader = _reader(args.dir)
+    n = reader.verify_all()
+    problems = check_leakage(reader.manifest, reader.annotations, reader.samples)
+    for p in problems:
+        print(f"leakage: {p}", file=sys.stderr)
+    if problems:
+        raise GraspclipError(f"{args.dir}: {len(problems)} split leakage problem(s)")
+    print(f"{args.dir}: {n} files match the manifest; no split leakage")
+    return 0

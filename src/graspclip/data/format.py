@@ -49,6 +49,9 @@ DEPTH_SCALE_MM = 1000.0  # metres -> stored uint16 millimetres
 DEPTH_MAX_MM = np.iinfo(np.uint16).max  # deeper readings saturate (the camera sees < 2 m anyway)
 LABEL_OFFSET = 1  # segmentation -1 (none) is stored as 0, index k as k + 1
 LABEL_MAX = np.iinfo(np.uint8).max
+# zlib level 1: RGB encodes ~3x faster than the default 6 and, with PIL's filter choice at that
+# level, is no larger; label and depth images are tiny at any level.
+PNG_COMPRESS_LEVEL = 1
 
 
 def scene_id(index: int) -> str:
@@ -89,7 +92,7 @@ def dumps_jsonl(rows: list[Any]) -> bytes:
 def _png_bytes(image) -> bytes:
     buf = io.BytesIO()
     # Fixed compression level and no metadata chunks: identical pixels give identical bytes.
-    image.save(buf, format="PNG", compress_level=6)
+    image.save(buf, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
     return buf.getvalue()
 
 

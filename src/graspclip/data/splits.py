@@ -351,3 +351,56 @@ def plan_scenes(seed: int, n_scenes: int, partition: Partition, instances: Mappi
     if not planner.pool:
         raise ValueError("every instance is held out; the library is too small to split")
     return [planner.plan(i) for i in range(n_scenes)]
+
+
+# ---- checking a dataset -----------------------------------------------------------------------
+def check_leakage(manifest: Mapping, annotations: Sequence[Mapping], samples: Iterable[Mapping]) -> list[str]:
+    """Every violation of the module's leakage rules in a generated dataset (empty: none).
+
+    Works from the stored files alone (manifest partition, annotations.jsonl, samples.jsonl), so it
+    also checks datasets written by other generator versions.
+    """
+    part = Partition.from_dict(manifest["partition"])
+    h_inst, h_cat, h_pair = set(part.heldout_instances), set(part.heldout_categories), set(part.heldout_pairs)
+    objs = {int(a["scene"]): a["objects"] for a in annotations}
+    problems: list[str] = []
+    scenes: dict[tuple[str, str], set[int]] = {(s, side): set() for s in SPLITS for side in SIDES}
+    for sample in samples:
+        k = int(sample["scene"])
+        targets = [objs[k][o] for o in sample["objects"]]
+        task = sample["task"]
+        for split, side in sample["splits"].items():
+            scenes[(split, side)].add(k)
+            where = f"sample {sample['id']} ({split} {side}, scene {k})"
+            if split == "instance" and side == "test" and not any(o["instance_id"] in h_inst for o in targets):
+                problems.append(f"{where} targets no held-out instance")
+            if split == "category":
+                if sample["kind"] != "task_only":
+                    problems.append(f"{where} is not a task-only instruction")
+                if side == "test" and not any(o["category"] in h_cat for o in targets):
+                    problems.append(f"{where}: no held-out category in the scene affords {task!r}")
+            if split == "category_task":
+                pairs = {(o["category"], task) for o in targets}
+                if side == "train" and pairs & h_pair:
+                    problems.append(f"{where}: ground truth involves held-out pairs {sorted(pairs & h_pair)}")
+                if side == "test" and not pairs <= h_pair:
+                    problems.append(f"{where}: pairs {sorted(pairs - h_pair)} are not held out")
+    for split in SPLITS:
+        for side in SIDES:
+            if not scenes[(split, side)]:
+                problems.append(f"the {split} split has no {side} samples")
+        both = scenes[(split, "train")] & scenes[(split, "test")]
+        if both:
+            problems.append(f"the {split} split uses scenes {sorted(both)[:5]} for both train and test")
+    for k in scenes[("instance", "train")]:
+        if any(o["instance_id"] in h_inst for o in objs[k]):
+            problems.append(f"instance split: train scene {k} holds a held-out instance")
+    for k in scenes[("category", "train")]:
+        if any(o["category"] in h_cat for o in objs[k]):
+            problems.append(f"category split: train scene {k} holds a held-out category")
+    seen = {o["instance_id"] for k in scenes[("scene", "train")] for o in objs[k]}
+    for k in scenes[("scene", "test")]:
+        unseen = {o["instance_id"] for o in objs[k]} - seen
+        if unseen:
+            problems.append(f"scene split: test scene {k} holds instances never in training: {sorted(unseen)}")
+    return problems

@@ -1,0 +1,146 @@
+"""The torch ``Dataset`` over one split side, and its collate function.
+
+Each item is a dict::
+
+    image        float32 (3, H, W) in [0, 1]
+    instruction  str
+    grasps       float32 (N, 5): x, y, theta, width, height in the returned image's pixels
+    maps         {"quality": (1, h, w), "angle": (num_bins, h, w), "width": (1, h, w)}  (with map_size)
+    meta         dict: sample_id, scene, scene_id, kind, task, template_id, target_instance,
+                 target_category, targets, augment (what was applied)
+    instance     int64 (H, W), object index or -1          (with_masks)
+    part         int64 (H, W), ontology part index or -1   (with_masks)
+    depth        float32 (1, H, W), metres, 0 = no reading (with_depth)
+
+Order of operations: read -> augment (native resolution) -> resize to ``image_size`` -> maps.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from ..grasp import Grasp
+from ..maps import GraspMapCodec
+from .augment import Augment
+from .reader import AUGMENT_STREAM, TEMPLATE_SETS, DatasetReader, check_choice, instruction_rng
+
+
+def _size_pair(size: int | Sequence[int] | None) -> tuple[int, int] | None:
+    if size is None:
+        return None
+    if isinstance(size, int):
+        return (size, size)
+    h, w = (int(v) for v in size)
+    return (h, w)
+
+
+def _resize(array: np.ndarray, size: tuple[int, int], nearest: bool) -> np.ndarray:
+    from PIL import Image
+
+    h, w = size
+    if array.shape[:2] == (h, w):
+        return array
+    resample = Image.NEAREST if nearest else Image.BILINEAR
+    if array.dtype == np.uint8:
+        return np.asarray(Image.fromarray(array).resize((w, h), resample))
+    # Labels (int16) and depth (float32) go through 32-bit modes, which PIL resizes losslessly.
+    mode = "F" if array.dtype.kind == "f" else "I"
+    conv = array.astype(np.float32 if mode == "F" else np.int32)
+    return np.asarray(Image.fromarray(conv, mode).resize((w, h), resample)).astype(array.dtype)
+
+
+class GraspDataset(Dataset):
+    """Samples of ``split`` ("scene", "instance", "category", "category_task"), ``side`` "train"/"test".
+
+    ``image_size`` resizes images (and grasps); ``map_size`` adds codec target maps; ``templates``
+    "train" or "heldout" picks the instruction templates; ``seed`` fixes instruction and
+    augmentation draws. On the train side call :meth:`set_epoch` each epoch for new instructions
+    and augmentations; the test side always gives the same instruction per sample.
+    """
+
+    def __init__(self, root: str | os.PathLike, split: str = "scene", side: str = "train",
+                 image_size: int | Sequence[int] | None = None, map_size: int | Sequence[int] | None = None,
+                 codec: GraspMapCodec | None = None, templates: str = "train", seed: int = 0,
+                 augment: Augment | None = None, with_masks: bool = False, with_depth: bool = False,
+                 verify: bool = True) -> None:
+        self.reader = DatasetReader(root, verify=verify)
+        self.split, self.side, self.templates, self.seed = split, side, templates, seed
+        self.items = self.reader.select(split, side)
+        self.image_size = _size_pair(image_size)
+        self.map_size = _size_pair(map_size)
+        self.codec = codec or GraspMapCodec()
+        self.augment = augment
+        self.with_masks, self.with_depth = with_masks, with_depth
+        self.epoch = 0
+        check_choice(templates, TEMPLATE_SETS, "template set")
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def _epoch_key(self) -> int | None:
+        return self.epoch if self.side == "train" else None
+
+    def __getitem__(self, i: int) -> dict:
+        s = self.items[i]
+        sample = self.reader.sample(s, instruction_rng(self.seed, s["id"], self._epoch_key()), self.templates)
+        image = self.reader.rgb(s["scene"])
+        grasps: list[Grasp] = list(sample.grasps)
+        need_labels = self.with_masks
+        labels = [self.reader.instance_seg(s["scene"]), self.reader.part_seg(s["scene"])] if need_labels else []
+        depth = self.reader.depth(s["scene"]) if self.with_depth else None
+        applied = None
+        if self.augment is not None:
+            key = [self.seed, AUGMENT_STREAM, s["id"], self.epoch]
+            image, grasps, labels, depth, draw = self.augment(np.random.default_rng(key), image, grasps, labels, depth)
+            applied = draw.to_dict()
+        h0, w0 = image.shape[:2]
+        if self.image_size is not None and self.image_size != (h0, w0):
+            h, w = self.image_size
+            image = _resize(image, (h, w), nearest=False)
+            labels = [_resize(m, (h, w), nearest=True) for m in labels]
+            depth = None if depth is None else _resize(depth, (h, w), nearest=True)
+            grasps = [g.scaled(w / w0, h / h0) for g in grasps]
+        h, w = image.shape[:2]
+        item = {
+            "image": torch.from_numpy(np.array(image, np.uint8)).permute(2, 0, 1).float().div_(255.0),
+            "instruction": sample.instruction,
+            "grasps": torch.tensor(np.array([g.to_array() for g in grasps]).reshape(-1, 5), dtype=torch.float32),
+            "meta": {**sample.meta, "augment": applied},
+        }
+        if self.map_size is not None:
+            maps = self.codec.encode(grasps, (h, w), self.map_size)
+            item["maps"] = {"quality": torch.from_numpy(maps["quality"])[None],
+                            "angle": torch.from_numpy(maps["angle"]),
+                            "width": torch.from_numpy(maps["width"])[None]}
+        if self.with_masks:
+            item["instance"] = torch.from_numpy(labels[0].astype(np.int64))
+            item["part"] = torch.from_numpy(labels[1].astype(np.int64))
+        if self.with_depth:
+            item["depth"] = torch.from_numpy(np.array(depth, np.float32))[None]
+        return item
+
+
+def collate_grasp_batch(items: Sequence[dict]) -> dict:
+    """Stack images, maps, masks and depth; keep instructions, grasps (varying N) and meta as lists."""
+    if not items:
+        raise ValueError("cannot collate an empty batch")
+    batch = {
+        "image": torch.stack([it["image"] for it in items]),
+        "instruction": [it["instruction"] for it in items],
+        "grasps": [it["grasps"] for it in items],
+        "meta": [it["meta"] for it in items],
+    }
+    if "maps" in items[0]:
+        batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]}
+    for key in ("instance", "part", "depth"):
+        if key in items[0]:
+            batch[key] = torch.stack([it[key] for it in items])
+    return batch

@@ -1,0 +1,195 @@
+"""Pictures of a generated dataset: one scene with every instruction's ground truth, and contact sheets.
+
+* :func:`scene_panels`: the scene with its objects named and every valid grasp coloured by the part
+  it holds, then one panel per task in the scene with that task's ground truth (the union a
+  task-only instruction is graded against; an object instruction's is the subset on its object),
+  titled with the task, its objects and an example instruction;
+* :func:`contact_sheet`: many scenes, each with its valid grasps coloured by part, objects named.
+"""
+
+from __future__ import annotations
+
+import colorsys
+from typing import Sequence
+
+import numpy as np
+
+from ..grasp import Grasp
+from .reader import DatasetReader
+
+PART_COLOURS = ((230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48),
+                (145, 30, 180), (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 212))
+JAW_COLOUR = (20, 20, 20)
+LABEL_BG = (0, 0, 0)
+LABEL_FG = (255, 255, 255)
+CAPTION_BG = (245, 245, 245)
+CAPTION_FG = (20, 20, 20)
+FONT_PX = 12
+CAPTION_LINE_PX = 15
+PANEL_GAP_PX = 4
+MIN_PANEL_PX = 256  # small datasets (64-px test images) are upscaled to stay legible
+LINE_WIDTH = 2
+
+
+def _font(size: int = FONT_PX):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow without FreeType: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def task_colour(task_index: int, n_tasks: int) -> tuple[int, int, int]:
+    """Evenly spaced, saturated hues, so neighbouring tasks in the ontology differ."""
+    r, g, b = colorsys.hsv_to_rgb((task_index * 0.618034) % 1.0, 0.85, 0.95)
+    return int(r * 255), int(g * 255), int(b * 255)
+
+
+def _scaled_image(reader: DatasetReader, scene: int):
+    from PIL import Image
+
+    rgb = reader.rgb(scene)
+    scale = max(1, -(-MIN_PANEL_PX // rgb.shape[0]))
+    img = Image.fromarray(rgb).resize((rgb.shape[1] * scale, rgb.shape[0] * scale), Image.BILINEAR)
+    return img, scale
+
+
+def _label_objects(image, annotation: dict, scale: int) -> None:
+    from PIL import ImageDraw
+
+    draw, font = ImageDraw.Draw(image), _font()
+    for obj in annotation["objects"]:
+        x0, y0, x1, y1 = (v * scale for v in obj["bbox_px"])
+        if x1 <= x0:  # not visible at all
+            continue
+        text = obj["category"]
+        w = draw.textlength(text, font=font)
+        tx = min(max(0.0, x0), image.width - w - 4)
+        ty = max(0.0, y0 - FONT_PX - 3)
+        draw.rectangle([tx, ty, tx + w + 4, ty + FONT_PX + 2], fill=LABEL_BG)
+        draw.text((tx + 2, ty), text, fill=LABEL_FG, font=font)
+
+
+def _draw_grasps(image, grasps: Sequence[Grasp], colour, scale: int) -> None:
+    for g in grasps:
+        g.scaled(scale).draw(image, color=colour, jaw_color=JAW_COLOUR, line_width=LINE_WIDTH)
+
+
+def _valid_by_part(reader: DatasetReader, scene: int) -> dict[str, list[Grasp]]:
+    """Valid grasps of upright objects, grouped by the part they hold (from meta.json)."""
+    meta = reader.scene_meta(scene)["scene"]
+    out: dict[str, list[Grasp]] = {}
+    for obj in meta["objects"]:
+        if not obj["upright"]:
+            continue
+        for pg in obj["grasps"]:
+            if pg["visible"] and pg["collision_free"]:
+                out.setdefault(pg["part"], []).append(Grasp.from_dict(pg["grasp"]))
+    return out
+
+
+def _with_caption(image, lines: Sequence[str], width: int | None = None):
+    from PIL import Image, ImageDraw
+
+    width = width or image.width
+    font = _font()
+    out = Image.new("RGB", (width, image.height + CAPTION_LINE_PX * len(lines) + 4), CAPTION_BG)
+    out.paste(image, (0, 0))
+    draw = ImageDraw.Draw(out)
+    for k, line in enumerate(lines):
+        draw.text((3, image.height + 2 + k * CAPTION_LINE_PX), _fit(draw, line, font, width - 6),
+                  fill=CAPTION_FG, font=font)
+    return out
+
+
+def _fit(draw, text: str, font, width: float) -> str:
+    if draw.textlength(text, font=font) <= width:
+        return text
+    while text and draw.textlength(text + "...", font=font) > width:
+        text = text[:-1]
+    return text + "..."
+
+
+def _part_legend(image, parts: Sequence[str], part_ids: dict[str, int]) -> None:
+    from PIL import ImageDraw
+
+    draw, font = ImageDraw.Draw(image), _font()
+    for row, part in enumerate(parts):
+        y = 4 + row * (FONT_PX + 3)
+        colour = PART_COLOURS[part_ids[part] % len(PART_COLOURS)]
+        w = draw.textlength(part, font=font)
+        draw.rectangle([image.width - w - 22, y - 1, image.width - 2, y + FONT_PX + 1], fill=LABEL_BG)
+        draw.rectangle([image.width - w - 19, y + 2, image.width - w - 11, y + FONT_PX - 2], fill=colour)
+        draw.text((image.width - w - 6, y - 1), part, fill=LABEL_FG, font=font)
+
+
+def scene_overview(reader: DatasetReader, scene: int, caption: bool = True):
+    """The scene with objects named and all valid grasps coloured by part (with a part legend)."""
+    ann = reader.annotations[scene]
+    image, scale = _scaled_image(reader, scene)
+    by_part = _valid_by_part(reader, scene)
+    part_ids = {p: k for k, p in enumerate(reader.ontology.parts)}
+    for part in sorted(by_part, key=part_ids.get):
+        _draw_grasps(image, by_part[part], PART_COLOURS[part_ids[part] % len(PART_COLOURS)], scale)
+    _label_objects(image, ann, scale)
+    _part_legend(image, sorted(by_part, key=part_ids.get), part_ids)
+    if not caption:
+        return image
+    role = "+".join(ann["test_of"]) or "train"
+    return _with_caption(image, [f"scene {ann['id']}  {ann['clutter']} clutter  test of: {role}",
+                                 ", ".join(o["category"] for o in ann["objects"])])
+
+
+def scene_panels(reader: DatasetReader, scene: int, columns: int = 4, seed: int = 0):
+    """The overview panel, then one panel per task with its ground-truth grasps in the task's colour."""
+    from PIL import Image
+
+    ann = reader.annotations[scene]
+    ont = reader.ontology
+    task_index = {t: k for k, t in enumerate(ont.tasks)}
+    panels = [scene_overview(reader, scene)]
+    by_task: dict[str, list[dict]] = {}
+    for t in ann["tasks"]:
+        if t["grasps"]:
+            by_task.setdefault(t["task"], []).append(t)
+    rng = np.random.default_rng(seed)
+    for task in sorted(by_task, key=task_index.get):
+        image, scale = _scaled_image(reader, scene)
+        colour = task_colour(task_index[task], len(task_index))
+        for entry in by_task[task]:
+            _draw_grasps(image, [Grasp.from_array(r) for r in entry["grasps"]], colour, scale)
+        _label_objects(image, ann, scale)
+        cats = [ann["objects"][e["object"]]["category"] for e in by_task[task]]
+        _, text = ont.sample_instruction(rng, task)
+        n = sum(len(e["grasps"]) for e in by_task[task])
+        panels.append(_with_caption(image, [f"{task}: {', '.join(cats)} ({n} grasps)", f'"{text}"']))
+    return _grid(panels, columns, Image)
+
+
+def _grid(panels, columns: int, Image):
+    columns = max(1, min(columns, len(panels)))
+    w = max(p.width for p in panels)
+    h = max(p.height for p in panels)
+    rows = -(-len(panels) // columns)
+    sheet = Image.new("RGB", (columns * w + (columns - 1) * PANEL_GAP_PX, rows * h + (rows - 1) * PANEL_GAP_PX),
+                      (255, 255, 255))
+    for k, p in enumerate(panels):
+        sheet.paste(p, ((k % columns) * (w + PANEL_GAP_PX), (k // columns) * (h + PANEL_GAP_PX)))
+    return sheet
+
+
+def contact_sheet(reader: DatasetReader, scenes: Sequence[int], columns: int = 4):
+    """A grid of scene overviews (valid grasps by part, objects named)."""
+    from PIL import Image
+
+    if not scenes:
+        raise ValueError("no scenes to show")
+    return _grid([scene_overview(reader, s) for s in scenes], columns, Image)
+
+
+def spread(n_scenes: int, count: int) -> list[int]:
+    """``count`` scene indices spread evenly over the dataset (all of them if there are fewer)."""
+    if count >= n_scenes:
+        return list(range(n_scenes))
+    return [int(round(k * (n_scenes - 1) / max(count - 1, 1))) for k in range(count)]
