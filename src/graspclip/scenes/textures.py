@@ -16,7 +16,8 @@ TABLE_TEXTURE_PX = 256
 TABLE_TEXTURE_KINDS = ("wood", "checker", "plain", "speckle", "gradient")
 WOOD_HUES = ((0.55, 0.38, 0.22), (0.75, 0.58, 0.40), (0.40, 0.26, 0.16), (0.85, 0.75, 0.60))
 GRAIN_WAVES = 5  # sinusoids summed into the low-frequency warp of the wood grain
-CHECKER_SQUARES = (4, 16)  # squares per texture side (the texture spans 1/texrepeat of the table)
+CHECKER_SQUARES = (4, 16)
+SPECKLE_TONE_STD = 0.15  # colour distance of speckle flecks from the base colour  # squares per texture side (the texture spans 1/texrepeat of the table)
 
 
 def _random_colour(rng: np.random.Generator, lo: float = 0.1, hi: float = 0.95) -> np.ndarray:
@@ -45,10 +46,11 @@ def table_texture(rng: np.random.Generator, kind: str, size: int = TABLE_TEXTURE
         light = np.array(WOOD_HUES[rng.integers(len(WOOD_HUES))]) * rng.uniform(0.85, 1.15)
         dark = light * rng.uniform(0.55, 0.8)
         stripes = int(rng.integers(12, 30))  # whole stripes per side: seamless tiling
-        warp = _smooth_noise(rng, x, y, 1.5) * rng.uniform(0.3, 0.8)
+        warp = _smooth_noise(rng, x, y, 1.5) * rng.uniform(0.1, 0.4)  # more reads as sand ripples
         grain = 0.5 + 0.5 * np.sin(2 * math.pi * (y * stripes + warp))
         grain = grain ** rng.uniform(1.0, 3.0)  # sharper late-wood lines
-        fibre = 0.04 * rng.standard_normal((size, size))  # fine fibre noise along the grain
+        # Fibres: per-row streaks along the grain (which runs along x) plus a little pixel noise.
+        fibre = 0.05 * rng.standard_normal((size, 1)) + 0.02 * rng.standard_normal((size, size))
         t = np.clip(grain + fibre, 0, 1)[..., None]
         img = light * (1 - t) + dark * t
         if rng.random() < 0.5:
@@ -61,8 +63,9 @@ def table_texture(rng: np.random.Generator, kind: str, size: int = TABLE_TEXTURE
     elif kind == "plain":
         img = np.broadcast_to(_random_colour(rng), (size, size, 3)) * (
             1 + 0.03 * rng.standard_normal((size, size, 1)))
-    elif kind == "speckle":
-        a, b = _random_colour(rng), _random_colour(rng)
+    elif kind == "speckle":  # granite / terrazzo: flecks of a nearby tone, not a second random colour
+        a = _random_colour(rng)
+        b = np.clip(a + rng.normal(0.0, SPECKLE_TONE_STD, 3), 0, 1)
         t = (rng.random((size, size, 1)) < rng.uniform(0.05, 0.3)).astype(float)
         img = a * (1 - t) + b * t
     elif kind == "gradient":
