@@ -11,24 +11,35 @@ from graspclip.errors import GraspclipError
 from graspclip.objects import (CATEGORY_PARTS, GRIPPER_STROKE, INSTANCE_COUNTS, ObjectGrasp, UPRIGHT_CATEGORIES, get_instance,
                                instances_of, library)
 from graspclip.objects import instances as library_module
-from graspclip.objects.registry import SPECS
 
 LIB = library()
-BUILT = [c for c in CATEGORY_PARTS if c in SPECS]
 MATERIALS = {"wood", "plastic", "metal", "ceramic", "glass"}
 CENTRE_TOL = 0.004  # m: a grasp's centre vs the middle of the part's span along its closing axis
 
 # Real-world sizes: the longest horizontal side (m) and the mass (kg) an instance may have.
-SIZE_RANGES = {"knife": (0.19, 0.34), "spoon": (0.14, 0.21), "fork": (0.16, 0.22), "hammer": (0.27, 0.36),
-               "mug": (0.09, 0.14)}
-MASS_RANGES = {"knife": (0.03, 0.3), "spoon": (0.005, 0.25), "fork": (0.005, 0.2), "hammer": (0.25, 1.2),
-               "mug": (0.08, 0.6)}
+SIZE_RANGES = {
+    "knife": (0.19, 0.34), "cleaver": (0.24, 0.34), "fork": (0.16, 0.22), "spoon": (0.14, 0.21),
+    "ladle": (0.24, 0.36), "spatula": (0.24, 0.35), "whisk": (0.22, 0.32), "tongs": (0.22, 0.32),
+    "scissors": (0.12, 0.24), "peeler": (0.13, 0.21), "mug": (0.09, 0.14), "cup": (0.06, 0.09),
+    "bowl": (0.11, 0.20), "pan": (0.33, 0.50), "pot": (0.20, 0.45), "kettle": (0.18, 0.32),
+    "pitcher": (0.12, 0.22), "bottle": (0.19, 0.31), "scrub_brush": (0.20, 0.30), "toothbrush": (0.16, 0.20),
+    "paintbrush": (0.17, 0.28), "hammer": (0.27, 0.36), "screwdriver": (0.17, 0.30), "wrench": (0.12, 0.33),
+    "trowel": (0.22, 0.34), "rolling_pin": (0.34, 0.50), "grater": (0.20, 0.34), "scoop": (0.15, 0.25)}
+MASS_RANGES = {
+    "knife": (0.03, 0.3), "cleaver": (0.15, 0.8), "fork": (0.005, 0.1), "spoon": (0.005, 0.1),
+    "ladle": (0.02, 0.3), "spatula": (0.02, 0.2), "whisk": (0.03, 0.2), "tongs": (0.04, 0.25),
+    "scissors": (0.02, 0.15), "peeler": (0.02, 0.15), "mug": (0.08, 0.6), "cup": (0.02, 0.35),
+    "bowl": (0.08, 0.6), "pan": (0.5, 2.5), "pot": (0.6, 2.5), "kettle": (0.3, 1.8), "pitcher": (0.2, 1.2),
+    "bottle": (0.02, 0.6), "scrub_brush": (0.03, 0.25), "toothbrush": (0.01, 0.03), "paintbrush": (0.02, 0.15),
+    "hammer": (0.3, 1.0), "screwdriver": (0.03, 0.25), "wrench": (0.05, 0.5), "trowel": (0.08, 0.4),
+    "rolling_pin": (0.2, 1.2), "grater": (0.08, 0.4), "scoop": (0.03, 0.25)}
 
 
 def test_ids_counts_and_order():
     ids = [i.instance_id for i in LIB]
     assert ids == sorted(ids) and len(set(ids)) == len(ids)
-    for c in BUILT:
+    assert len(LIB) == sum(INSTANCE_COUNTS.values()) == 96
+    for c in CATEGORY_PARTS:
         insts = instances_of(c)
         assert [i.instance_id for i in insts] == [f"{c}_{k:02d}" for k in range(INSTANCE_COUNTS[c])]
         assert all(i.category == c for i in insts)
@@ -58,7 +69,7 @@ def test_unknown_ids_are_clear_errors():
 
 
 def test_instances_vary_within_a_category():
-    for c in BUILT:
+    for c in CATEGORY_PARTS:
         insts = instances_of(c)
         sizes = {tuple(np.round(i.half_extents, 4)) for i in insts}
         assert len(sizes) == len(insts), c
@@ -73,9 +84,9 @@ def test_frame_size_mass_material(inst):
     assert (lo[:2] + hi[:2]) == pytest.approx([0.0, 0.0], abs=1e-9)  # footprint centred
     assert np.allclose(inst.half_extents, (hi - lo) / 2)
     longest = 2 * max(inst.half_extents[:2])
-    lo_size, hi_size = SIZE_RANGES.get(inst.category, (0.05, 0.6))
+    lo_size, hi_size = SIZE_RANGES[inst.category]
     assert lo_size <= longest <= hi_size, f"{inst.instance_id}: {longest:.3f} m"
-    lo_mass, hi_mass = MASS_RANGES.get(inst.category, (0.005, 4.0))
+    lo_mass, hi_mass = MASS_RANGES[inst.category]
     assert lo_mass <= inst.mass <= hi_mass, f"{inst.instance_id}: {inst.mass:.3f} kg"
     assert inst.material in MATERIALS
     assert set(inst.part_materials) == set(CATEGORY_PARTS[inst.category])
@@ -84,10 +95,9 @@ def test_frame_size_mass_material(inst):
 
 
 def _footprint(inst, part, z):
-    """Top view of the part's pieces at height z (a pinch on a wall ignores the bottom below it)."""
-    hulls = [MultiPoint(p.surface_points()[:, :2]).convex_hull for p in inst.pieces
-             if p.part == part and p.bounds()[0][2] <= z <= p.bounds()[1][2]]
-    return unary_union(hulls)
+    """The part's cross-section at height z (a pinch on a wall ignores the bottom below it)."""
+    sections = [p.section_points(z) for p in inst.pieces if p.part == part]
+    return unary_union([MultiPoint(pts).convex_hull for pts in sections if len(pts)])
 
 
 @pytest.mark.parametrize("inst", LIB, ids=lambda i: i.instance_id)

@@ -1,10 +1,12 @@
 """The library in MuJoCo: models compile, names parse to parts, masses match, objects rest stably."""
 
 import math
+import os
 
 import numpy as np
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco's import picks a GL backend
 mujoco = pytest.importorskip("mujoco")
 
 from graspclip.objects import library, parse_geom_name  # noqa: E402

@@ -10,6 +10,7 @@ import numpy as np
 from .categories import CATEGORY_PARTS
 from .geometry import Mesh, Piece, z_to
 from .materials import Material, sample_material
+from .stability import resting_rotation
 from .model import GRIPPER_STROKE, JAW_SIZE, MIN_JAW_CLEARANCE, ObjectGrasp, ToolInstance, opening_for
 
 ACROSS_X = math.pi / 2  # closing axis across a part that runs along x
@@ -98,12 +99,20 @@ class Assembly:
 
     # ---- result ---------------------------------------------------------------------------
     def finish(self, instance_id: str, params: Mapping[str, float | str]) -> ToolInstance:
+        """The instance in its resting pose, lowest point on z = 0, footprint centred on the origin."""
         if not self.pieces:
             raise ValueError(f"{instance_id}: the builder added no pieces")
-        lo = np.min([p.bounds()[0] for p in self.pieces], axis=0)
-        hi = np.max([p.bounds()[1] for p in self.pieces], axis=0)
+        masses = np.array([p.mass for p in self.pieces])
+        com = (masses[:, None] * np.array([p.centroid for p in self.pieces])).sum(axis=0) / masses.sum()
+        rot = resting_rotation(np.concatenate([p.surface_points() for p in self.pieces]), com)
+        pieces = [p.transformed(rot) for p in self.pieces]
+        lo = np.min([p.bounds()[0] for p in pieces], axis=0)
+        hi = np.max([p.bounds()[1] for p in pieces], axis=0)
         shift = np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
-        pieces = tuple(p.moved(shift) for p in self.pieces)
-        grasps = tuple(ObjectGrasp(g.x + shift[0], g.y + shift[1], g.z + shift[2], g.theta, g.width, g.part)
-                       for g in self.grasps)
-        return ToolInstance(instance_id, self.category, dict(params), pieces, grasps)
+        grasps = []
+        for g in self.grasps:
+            x, y, z = rot @ (g.x, g.y, g.z) + shift
+            ax, ay, _ = rot @ (math.cos(g.theta), math.sin(g.theta), 0.0)
+            grasps.append(ObjectGrasp(x, y, z, math.atan2(ay, ax), g.width, g.part))
+        return ToolInstance(instance_id, self.category, dict(params), tuple(p.moved(shift) for p in pieces),
+                            tuple(grasps))

@@ -50,6 +50,11 @@ class Mesh:
         self.vertices = v
         hull = ConvexHull(v)
         self.volume, self.area = float(hull.volume), float(hull.area)
+        # Centroid of the solid hull: volume-weighted centroids of tetrahedra fanned from an inner point.
+        inner = v[hull.vertices].mean(axis=0)
+        tets = v[hull.simplices]  # (F, 3, 3)
+        vols = np.abs(np.einsum("ij,ij->i", tets[:, 0] - inner, np.cross(tets[:, 1] - inner, tets[:, 2] - inner))) / 6
+        self.centroid = ((tets.sum(axis=1) + inner) / 4 * vols[:, None]).sum(axis=0) / vols.sum()
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,11 @@ class Piece:
             raise ValueError(f"unknown geom kind {self.kind!r}")
         object.__setattr__(self, "pos", np.asarray(self.pos, float))
         object.__setattr__(self, "rot", np.asarray(self.rot, float))
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Centre of mass in the object frame (primitives are symmetric about their origin)."""
+        return self.pos + self.rot @ self.mesh.centroid if self.kind == "mesh" else self.pos
 
     def moved(self, offset) -> "Piece":
         return replace(self, pos=self.pos + np.asarray(offset, float))
@@ -109,6 +119,27 @@ class Piece:
                     ring = np.concatenate([ring, cap + [0, 0, half], cap * [1, 1, -1] - [0, 0, half]])
                 local = ring
         return local @ self.rot.T + self.pos
+
+    def section_points(self, z: float) -> np.ndarray:
+        """xy points whose convex hull is the piece's cross-section at height ``z`` (empty if it misses).
+
+        Exact for meshes and boxes (the hull's vertex pairs are cut by the plane); curved primitives,
+        which are thin here (wires, rods), use their whole top-view outline.
+        """
+        lo, hi = self.bounds()
+        if not lo[2] <= z <= hi[2]:
+            return np.zeros((0, 2))
+        pts = self.surface_points()
+        if self.kind not in ("mesh", "box"):
+            return pts[:, :2]
+        i, j = np.triu_indices(len(pts), k=1)
+        a, b = pts[i], pts[j]
+        da, db = a[:, 2] - z, b[:, 2] - z
+        cut = da * db <= 0
+        a, b, da, db = a[cut], b[cut], da[cut], db[cut]
+        denom = np.where(np.abs(da - db) < 1e-15, 1.0, da - db)
+        t = np.where(np.abs(da - db) < 1e-15, 0.0, da / denom)[:, None]
+        return (a + (b - a) * t)[:, :2]
 
     # ---- measures -------------------------------------------------------------------------
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:

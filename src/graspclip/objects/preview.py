@@ -7,6 +7,7 @@ grasp rectangle should sit on, and across, the part it names.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -14,6 +15,8 @@ from typing import Sequence
 import numpy as np
 
 from ..grasp import Grasp
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede mujoco's first import
 from .model import JAW_SIZE, ToolInstance
 
 CELL_MARGIN = 0.12  # m of free table between neighbouring objects in a side-by-side scene

@@ -1,3 +1,3 @@
 """Category builders grouped by family; importing this package registers them all."""
 
-from . import containers, cutlery, tools  # noqa: F401
+from . import cookware, cutlery, household, tools, utensils, vessels  # noqa: F401
