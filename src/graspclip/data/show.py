@@ -5,6 +5,9 @@
   task-only instruction is graded against; an object instruction's is the subset on its object),
   titled with the task, its objects and an example instruction;
 * :func:`contact_sheet`: many scenes, each with its valid grasps coloured by part, objects named.
+
+Grasp rectangles are drawn in the colour of their part (or task) with dark jaw edges: the two
+short dark edges are where the fingers sit, the coloured edges span the opening.
 """
 
 from __future__ import annotations
@@ -55,7 +58,13 @@ def _scaled_image(reader: DatasetReader, scene: int):
     return img, scale
 
 
-def _label_objects(image, annotation: dict, scale: int) -> None:
+def _display(reader: DatasetReader, category: str) -> str:
+    """What instructions call the category ("scrub brush"), falling back to its id."""
+    cat = reader.ontology.categories.get(category)
+    return cat.display if cat is not None else category
+
+
+def _label_objects(image, reader: DatasetReader, annotation: dict, scale: int) -> None:
     from PIL import ImageDraw
 
     draw, font = ImageDraw.Draw(image), _font()
@@ -63,7 +72,7 @@ def _label_objects(image, annotation: dict, scale: int) -> None:
         x0, y0, x1, y1 = (v * scale for v in obj["bbox_px"])
         if x1 <= x0:  # not visible at all
             continue
-        text = obj["category"]
+        text = _display(reader, obj["category"])
         w = draw.textlength(text, font=font)
         tx = min(max(0.0, x0), image.width - w - 4)
         ty = max(0.0, y0 - FONT_PX - 3)
@@ -89,17 +98,28 @@ def _valid_by_part(reader: DatasetReader, scene: int) -> dict[str, list[Grasp]]:
     return out
 
 
-def _with_caption(image, lines: Sequence[str], width: int | None = None):
+def _with_caption(image, lines: Sequence[str], width: int | None = None,
+                  legend: Sequence[tuple[str, tuple[int, int, int]]] = ()):
+    """``image`` above caption lines; ``legend`` (name, colour) pairs make one more line of swatches."""
     from PIL import Image, ImageDraw
 
     width = width or image.width
     font = _font()
-    out = Image.new("RGB", (width, image.height + CAPTION_LINE_PX * len(lines) + 4), CAPTION_BG)
+    n_lines = len(lines) + (1 if legend else 0)
+    out = Image.new("RGB", (width, image.height + CAPTION_LINE_PX * n_lines + 4), CAPTION_BG)
     out.paste(image, (0, 0))
     draw = ImageDraw.Draw(out)
     for k, line in enumerate(lines):
         draw.text((3, image.height + 2 + k * CAPTION_LINE_PX), _fit(draw, line, font, width - 6),
                   fill=CAPTION_FG, font=font)
+    x, y = 3.0, image.height + 2 + len(lines) * CAPTION_LINE_PX
+    for name, colour in legend:
+        w = draw.textlength(name, font=font)
+        if x + w + 16 > width:
+            break
+        draw.rectangle([x, y + 3, x + 9, y + 12], fill=colour, outline=JAW_COLOUR)
+        draw.text((x + 12, y), name, fill=CAPTION_FG, font=font)
+        x += w + 22
     return out
 
 
@@ -111,19 +131,6 @@ def _fit(draw, text: str, font, width: float) -> str:
     return text + "..."
 
 
-def _part_legend(image, parts: Sequence[str], part_ids: dict[str, int]) -> None:
-    from PIL import ImageDraw
-
-    draw, font = ImageDraw.Draw(image), _font()
-    for row, part in enumerate(parts):
-        y = 4 + row * (FONT_PX + 3)
-        colour = PART_COLOURS[part_ids[part] % len(PART_COLOURS)]
-        w = draw.textlength(part, font=font)
-        draw.rectangle([image.width - w - 22, y - 1, image.width - 2, y + FONT_PX + 1], fill=LABEL_BG)
-        draw.rectangle([image.width - w - 19, y + 2, image.width - w - 11, y + FONT_PX - 2], fill=colour)
-        draw.text((image.width - w - 6, y - 1), part, fill=LABEL_FG, font=font)
-
-
 def scene_overview(reader: DatasetReader, scene: int, caption: bool = True):
     """The scene with objects named and all valid grasps coloured by part (with a part legend)."""
     ann = reader.annotations[scene]
@@ -132,13 +139,14 @@ def scene_overview(reader: DatasetReader, scene: int, caption: bool = True):
     part_ids = {p: k for k, p in enumerate(reader.ontology.parts)}
     for part in sorted(by_part, key=part_ids.get):
         _draw_grasps(image, by_part[part], PART_COLOURS[part_ids[part] % len(PART_COLOURS)], scale)
-    _label_objects(image, ann, scale)
-    _part_legend(image, sorted(by_part, key=part_ids.get), part_ids)
+    _label_objects(image, reader, ann, scale)
     if not caption:
         return image
-    role = "+".join(ann["test_of"]) or "train"
-    return _with_caption(image, [f"scene {ann['id']}  {ann['clutter']} clutter  test of: {role}",
-                                 ", ".join(o["category"] for o in ann["objects"])])
+    role = "+".join(ann["test_of"]) or "train only"
+    legend = [(p, PART_COLOURS[part_ids[p] % len(PART_COLOURS)]) for p in sorted(by_part, key=part_ids.get)]
+    return _with_caption(image, [f"scene {ann['id']}, {ann['clutter']} clutter, test of: {role}",
+                                 ", ".join(_display(reader, o["category"]) for o in ann["objects"])],
+                         legend=legend or [("no valid grasp", CAPTION_BG)])
 
 
 def scene_panels(reader: DatasetReader, scene: int, columns: int = 4, seed: int = 0):
@@ -159,8 +167,8 @@ def scene_panels(reader: DatasetReader, scene: int, columns: int = 4, seed: int 
         colour = task_colour(task_index[task], len(task_index))
         for entry in by_task[task]:
             _draw_grasps(image, [Grasp.from_array(r) for r in entry["grasps"]], colour, scale)
-        _label_objects(image, ann, scale)
-        cats = [ann["objects"][e["object"]]["category"] for e in by_task[task]]
+        _label_objects(image, reader, ann, scale)
+        cats = [_display(reader, ann["objects"][e["object"]]["category"]) for e in by_task[task]]
         _, text = ont.sample_instruction(rng, task)
         n = sum(len(e["grasps"]) for e in by_task[task])
         panels.append(_with_caption(image, [f"{task}: {', '.join(cats)} ({n} grasps)", f'"{text}"']))
