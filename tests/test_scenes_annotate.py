@@ -71,6 +71,11 @@ def test_visibility_own_versus_covering_object():
     thin = np.full((SIZE, SIZE), -1, np.int16)
     thin[49:51, :] = 0
     assert visibility(_grasps([[50, 50]], [math.pi / 2]), 0, thin, 0.6).tolist() == [True]
+    # A grasp holding two arms with a gap between them (tongs): its very centre shows table.
+    arms = np.full((SIZE, SIZE), -1, np.int16)
+    arms[42:45, :] = 0
+    arms[55:58, :] = 0
+    assert visibility(_grasps([[50, 50]], [math.pi / 2]), 0, arms, 0.6).tolist() == [True]
     # Off the image: never visible.
     assert visibility(_grasps([[-5, 50]], [0.0]), 0, seg, 0.6).tolist() == [False]
 

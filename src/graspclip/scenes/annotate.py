@@ -15,8 +15,11 @@ import numpy as np
 from .camera import project
 
 REGION_GRID = (9, 9)  # sample points along x across each region (area-weighted pixel counting)
-CENTRE_REGION_FRACTION = 1.0 / 3.0  # visibility region: the middle third of the opening ...
-CENTRE_REGION_ACROSS = 0.5  # ... and half the jaw size across it
+# Visibility region: the whole opening between the fingers (a grasp may hold two pieces with a
+# gap between them, like the arms of tongs, so its very centre can be empty) and the middle
+# half of the jaw size across it.
+VISIBILITY_REGION_ALONG = 1.0  # fraction of the opening
+VISIBILITY_REGION_ACROSS = 0.5  # fraction of the jaw size
 MIN_REGION_HALF_PX = 1.0  # so thin or tiny grasps still cover their centre pixel
 OUTSIDE = -2  # label of samples that fall outside the image
 
@@ -95,13 +98,13 @@ def _lookup(image: np.ndarray, pts: np.ndarray, fill) -> np.ndarray:
 
 
 def visibility(pg: ProjectedGrasps, own: int, instance_seg: np.ndarray, min_fraction: float) -> np.ndarray:
-    """(G,) bool: the grasp centre region shows mostly this object rather than another one.
+    """(G,) bool: the region between the jaws shows mostly this object rather than another one.
 
     Table pixels are left out of the ratio: the opening of a grasp is wider than the part it
-    holds (a thin handle or a rim), so its centre region legitimately shows table as well.
+    holds (a thin handle, a rim, two arms), so the region legitimately shows table as well.
     """
-    half_along = np.maximum(pg.width_px * CENTRE_REGION_FRACTION / 2, MIN_REGION_HALF_PX)
-    half_across = np.maximum(pg.height_px * CENTRE_REGION_ACROSS / 2, MIN_REGION_HALF_PX)
+    half_along = np.maximum(pg.width_px * VISIBILITY_REGION_ALONG / 2, MIN_REGION_HALF_PX)
+    half_across = np.maximum(pg.height_px * VISIBILITY_REGION_ACROSS / 2, MIN_REGION_HALF_PX)
     pts = _sample_rects(pg.centres, pg.axes, np.zeros(len(pg.theta)), half_along, half_across)
     ids = _lookup(instance_seg, pts, OUTSIDE)
     mine = (ids == own).sum(axis=1)
