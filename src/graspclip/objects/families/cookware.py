@@ -19,9 +19,11 @@ SIDE_LOOP_DROP = 0.018  # m; a pot's side handles sit this far below its rim
 KETTLE_SHELL = {"metal": 0.0008, "plastic": 0.002}  # m; kettles are hollow shells
 KNOB_HEIGHT = 0.016  # m
 ARCH_FOOT = 0.6  # a top handle's feet stand at this share of the top radius
+KNEE = {"top": 0.5, "side": 0.75}  # where the body starts narrowing to the lid, as a share of its height
+SIDE_HANDLE_REACH = 0.045  # m, an electric kettle's handle stands this far out
 SPOUT_START = 0.3  # where a spout leaves the body, as a share of the body height
 SPOUT_RISE = math.radians(45)
-SPOUT_GRASP_CLEARANCE = 0.015  # m beyond the body's radius before a spout grasp (fingers clear the body)
+SPOUT_GRASP_CLEARANCE = 0.012  # m beyond the body's radius before a spout grasp (fingers clear the body)
 
 
 def _stick_handle(p: Params, a: Assembly, v, length: float, half_width: float) -> None:
@@ -64,7 +66,7 @@ def pot(p: Params, a: Assembly) -> None:
 
 
 @category("kettle", ranges={"diameter": (0.14, 0.18), "height": (0.16, 0.22), "shoulder": (0.55, 0.8),
-                            "spout_length": (0.07, 0.1), "spout_radius": (0.008, 0.012),
+                            "spout_length": (0.09, 0.12), "spout_radius": (0.008, 0.012),
                             "knob_radius": (0.012, 0.018), "handle_radius": (0.008, 0.011),
                             "arch_height": (0.06, 0.09)},
           choices={"style": ("top", "side"), "material": ("metal", "plastic", "metal")})
@@ -73,7 +75,8 @@ def kettle(p: Params, a: Assembly) -> None:
     r_top = r * p["shoulder"]
     mat = a.material(p["material"])
     shell = KETTLE_SHELL[p["material"]]
-    body = revolve_z([(0.0, 0.95 * r), (0.008, r), (0.5 * h, r), (h, r_top)])
+    knee = KNEE[p["style"]]
+    body = revolve_z([(0.0, 0.95 * r), (0.008, r), (knee * h, r), (h, r_top)])
     a.add_mesh("body", body, mat, shell=shell)
     kr = p["knob_radius"]
     a.add("body", "cylinder", (kr, KNOB_HEIGHT / 2), a.material("plastic"), (0, 0, h + KNOB_HEIGHT / 2))
@@ -82,9 +85,9 @@ def kettle(p: Params, a: Assembly) -> None:
     start = np.array([-(r - 2 * sr), 0.0, z0])
     direction = np.array([-math.cos(SPOUT_RISE), 0.0, math.sin(SPOUT_RISE)])
     a.capsule_chain("body", [start, start + sl * direction], sr, mat)
-    for s in np.linspace(0.0, 1.0, 3):
-        x_run = (r + SPOUT_GRASP_CLEARANCE) + s * (sl * math.cos(SPOUT_RISE) - 2 * sr - SPOUT_GRASP_CLEARANCE - sr)
-        t = (x_run - (r - 2 * sr)) / math.cos(SPOUT_RISE)
+    # Grasps across the spout where it is clear of the body, up to a radius short of its end.
+    for x_run in np.linspace(r + SPOUT_GRASP_CLEARANCE, -start[0] + sl * math.cos(SPOUT_RISE) - sr, 3):
+        t = (x_run + start[0]) / math.cos(SPOUT_RISE)
         a.grasp("body", -x_run, 0.0, z0 + t * math.sin(SPOUT_RISE), ACROSS_X, 2 * sr)
     hmat = a.material("plastic")
     hr = p["handle_radius"]
@@ -97,4 +100,4 @@ def kettle(p: Params, a: Assembly) -> None:
             a.grasp("handle", foot * math.cos(psi), 0.0, h + p["arch_height"] * math.sin(psi), ACROSS_X, 2 * hr)
     else:
         a.grasp("body", 0.0, 0.0, h + KNOB_HEIGHT / 2, 0.0, 2 * kr)
-        loop_handle(a, hmat, r - hr, 0.2 * h, 0.85 * h, 0.045, hr, 5)
+        loop_handle(a, hmat, r - hr, 0.15 * h, knee * h, SIDE_HANDLE_REACH, hr, 5)

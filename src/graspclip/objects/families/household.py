@@ -17,6 +17,7 @@ BRISTLE_RGB = ((0.95, 0.95, 0.92), (0.15, 0.15, 0.15), (0.9, 0.75, 0.35), (0.2, 
 ROLLER_SIDES = 16  # a faceted roller rests on a flat instead of rolling away
 PLASTIC_ROLLER_WALL = 0.003  # m; plastic rollers are hollow
 TUFT_GAP = 0.85  # tuft diameter as a share of the grid pitch
+TOOTHBRUSH_PLATE = 0.004  # m, thickness of the head under the tufts
 
 
 def _bristle_material(a: Assembly):
@@ -33,13 +34,13 @@ def scrub_brush(p: Params, a: Assembly) -> None:
     body = a.material(p["handle_material"])
     straight_handle(a, body, 0.0, lh - 0.012, hw, "oval", HANDLE_GRASPS, taper=1.2, z_bottom=R - 0.7 * hw)
     a.add("handle", "cylinder", (R, 0.006), body, (lh - 0.006, 0.0, R), z_to((1, 0, 0)))  # the head's base
-    tuft_r = R / 3 * TUFT_GAP / 2 * 2
-    centres = [(0.0, 0.0)] + [(2 * R / 3 * math.cos(a_), 2 * R / 3 * math.sin(a_))
-                              for a_ in np.linspace(0, 2 * math.pi, 6, endpoint=False)]
+    # Seven tufts in a hexagon (pitch 2R/3) filling the head's circle.
+    pitch = 2 * R / 3
+    centres = [(0.0, 0.0)] + [(pitch * math.cos(t), pitch * math.sin(t))
+                              for t in np.linspace(0, 2 * math.pi, 6, endpoint=False)]
     bristle = _bristle_material(a)
     for y, z in centres:
-        a.add("bristles", "cylinder", (tuft_r * 0.5 + R / 6, bl / 2), bristle, (lh + bl / 2, y, R + z),
-              z_to((1, 0, 0)))
+        a.add("bristles", "cylinder", (R / 3, bl / 2), bristle, (lh + bl / 2, y, R + z), z_to((1, 0, 0)))
     for x in np.linspace(lh + 0.2 * bl, lh + 0.8 * bl, 4):
         a.grasp("bristles", x, 0.0, R, ACROSS_X, 2 * R)
 
@@ -52,16 +53,14 @@ def toothbrush(p: Params, a: Assembly) -> None:
     hl, hw, bh = p["head_length"], p["head_width"] / 2, p["bristle_height"]
     lh = p["length"] - hl
     body = a.material(p["handle_material"])
-    info = straight_handle(a, body, 0.0, lh, p["handle_half_width"], "oval", HANDLE_GRASPS, taper=0.55,
-                           bulge=0.2)
-    plate = 0.004
+    straight_handle(a, body, 0.0, lh, p["handle_half_width"], "oval", HANDLE_GRASPS, taper=0.55, bulge=0.2)
+    plate = TOOTHBRUSH_PLATE
     a.add("head", "box", (hl / 2, hw, plate / 2), body, (lh + hl / 2, 0.0, plate / 2))
     pitch = (hl - 0.004) / 5
     tuft_grid(a, "head", _bristle_material(a), lh + 0.003, lh + hl - 0.003, hw - 0.0025, plate, bh,
               TUFT_GAP * pitch / 2, 3, 6)
     for x in np.linspace(lh + 0.2 * hl, lh + 0.8 * hl, 4):
         a.grasp("head", x, 0.0, plate + bh / 2, ACROSS_X, 2 * hw)
-    del info
 
 
 @category("paintbrush", ranges={"length": (0.18, 0.26), "handle_half_width": (0.006, 0.01),

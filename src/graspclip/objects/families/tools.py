@@ -11,6 +11,7 @@ from ..parts import flat_plate, round_wall, straight_handle
 from ..registry import Params, category
 
 HEAD_GRASP_GAP = 0.012  # m between a head grasp's centre line and the handle's side
+HEAD_OVER_HANDLE = 1.15  # a hammer head is at least this much taller than its handle
 
 
 @category("hammer", ranges={"length": (0.28, 0.35), "head_length": (0.095, 0.13), "head_width": (0.022, 0.03),
@@ -19,11 +20,12 @@ HEAD_GRASP_GAP = 0.012  # m between a head grasp's centre line and the handle's 
           choices={"handle_material": ("wood", "plastic"), "handle_style": ("oval", "round", "faceted"),
                    "back": ("claw", "ball")})
 def hammer(p: Params, a: Assembly) -> None:
-    L, hl, hw, hh = p["length"], p["head_length"], p["head_width"], p["head_height"]
+    L, hl, hw = p["length"], p["head_length"], p["head_width"]
     xh = L - hw / 2  # head centre line
     steel = a.material("metal")
-    straight_handle(a, a.material(p["handle_material"]), 0.0, xh, p["handle_half_width"], p["handle_style"], 6,
-                    taper=0.85, grasp_span=(0.0, L - hw - 0.005))
+    info = straight_handle(a, a.material(p["handle_material"]), 0.0, xh, p["handle_half_width"], p["handle_style"],
+                           6, taper=0.85, grasp_span=(0.0, L - hw - 0.005))
+    hh = max(p["head_height"], HEAD_OVER_HANDLE * 2 * info.half_height)  # the handle ends inside the head
     block = 0.35 * hl  # half length of the central block along y
     a.add("head", "box", (hw / 2, block, hh / 2), steel, (xh, 0.0, hh / 2))
     face_r, face_len = 0.5 * min(hw, hh), 0.5 * hl - block

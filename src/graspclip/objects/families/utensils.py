@@ -38,10 +38,7 @@ def ladle(p: Params, a: Assembly) -> None:
     cx = p["length"] - rb
     mat = a.material(p["material"])
     wall = p["wall"] * (2.5 if p["material"] == "wood" else 1.0)
-    # The bowl is built around the origin, then moved to the end of the handle.
-    start = len(a.pieces)
-    v = open_vessel(a, mat, 0.6 * rb, rb, p["bowl_depth"], wall, body="bowl")
-    a.pieces[start:] = [pc.moved((cx, 0.0, 0.0)) for pc in a.pieces[start:]]
+    v = open_vessel(a, mat, 0.6 * rb, rb, p["bowl_depth"], wall, body="bowl", centre=(cx, 0.0))
     info = straight_handle(a, mat, 0.0, cx - rb, p["handle_half_width"], FLAT_STYLE[p["material"]],
                            HANDLE_GRASPS, taper=0.7, grasp_span=(0.0, cx - rb - 0.015))
     # A neck rising from the handle to the rim.
@@ -134,9 +131,7 @@ def scoop(p: Params, a: Assembly) -> None:
     straight_handle(a, a.material("plastic") if p["material"] == "metal" else mat, 0.0, lh + 0.005,
                     p["handle_half_width"], "round", HANDLE_GRASPS, grasp_span=(0.0, lh - 0.005))
     if p["style"] == "ice_cream":  # a round cup on the end of the handle
-        start = len(a.pieces)
-        v = open_vessel(a, mat, 0.45 * w / 2, w / 2, h, wall, body="bowl")
-        a.pieces[start:] = [pc.moved((lh + w / 2, 0.0, 0.0)) for pc in a.pieces[start:]]
+        v = open_vessel(a, mat, 0.45 * w / 2, w / 2, h, wall, body="bowl", centre=(lh + w / 2, 0.0))
         _bowl_grasps(a, "bowl", lh + w / 2, v, BOWL_GRASPS)
         return
     # A flour scoop: a trough open at the front, back wall at the handle.
