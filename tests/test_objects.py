@@ -150,3 +150,19 @@ def test_tasks_come_from_the_ontology():
         assert tuple(ont.categories[inst.category].parts) == inst.parts
         for g in inst.grasps[:3]:
             assert inst.tasks_for(g) == tuple(ont.tasks_for_part(inst.category, g.part))
+
+
+def test_resting_rotation_tips_an_object_onto_its_support():
+    from graspclip.objects.stability import resting_rotation
+
+    bar = np.array([[x, y, z] for x in (-0.1, 0.1) for y in (-0.01, 0.01) for z in (0.0, 0.02)])
+    # Flat on its face already: nothing to do.
+    assert np.allclose(resting_rotation(bar, np.array([0.0, 0.0, 0.01])), np.eye(3))
+    # A bulb hanging below one end (a whisk's head): it tips until the bar's far end touches down.
+    bulb = np.array([[0.12, 0.0, -0.02], [0.12, 0.01, -0.02], [0.12, -0.01, -0.02]])
+    pts = np.concatenate([bar, bulb])
+    rot = resting_rotation(pts, np.array([0.0, 0.0, 0.01]))
+    z = (pts @ rot.T)[:, 2]
+    lowest = np.isclose(z, z.min(), atol=1e-9)
+    assert lowest[-3:].all() and lowest[:8].sum() == 2  # bulb and two corners of the bar's far end
+    assert 0 < math.degrees(math.acos(rot[2, 2])) < 15

@@ -15,7 +15,10 @@ from graspclip.objects.preview import contact_sheet, side_by_side  # noqa: E402
 
 LIB = library()
 SETTLE_S = 1.0
-MAX_TILT_DEG = 10.0
+# The object frame is the resting pose (objects.stability), so a settled object barely moves:
+# far stricter than "does not tip over" (10 deg, within its footprint).
+MAX_TILT_DEG = 1.0
+MAX_DRIFT_M = 0.002
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +82,7 @@ def test_objects_rest_stably_on_the_table(scene):
         tilt = math.degrees(math.acos(np.clip(up[2], -1, 1)))
         assert tilt < MAX_TILT_DEG, f"{prefix} tipped {tilt:.1f} deg"
         drift = np.linalg.norm(data.xpos[body][:2] - pos)
-        assert drift < max(0.005, 0.5 * min(inst.half_extents[:2])), f"{prefix} slid {drift:.3f} m"
+        assert drift < MAX_DRIFT_M, f"{prefix} slid {drift:.4f} m"
         assert abs(data.xpos[body][2]) < 0.01, f"{prefix} sank or floats: z = {data.xpos[body][2]:.3f}"
         assert np.linalg.norm(data.cvel[body]) < 0.05, f"{prefix} is still moving"
 

@@ -164,6 +164,12 @@ def vessel_grasps(a: Assembly, part: str, v: Vessel, n: int, avoid: Sequence[flo
     a.ring_pinches(part, v.radius_at(z) - v.wall / 2, z, v.wall, picks)
 
 
+def rim_pinches(a: Assembly, part: str, v: Vessel, azimuths: Sequence[float]) -> None:
+    """Pinches on the rim band of a vessel's wall, centred on the wall, closing radially."""
+    z = v.height - RIM_BAND / 2
+    a.ring_pinches(part, v.radius_at(z) - v.wall / 2, z, v.wall, azimuths)
+
+
 def arc(centre, u, v, ru: float, rv: float, psi0: float, psi1: float, n: int = ARC_SEGMENTS) -> np.ndarray:
     """Points ``centre + ru cos(psi) u + rv sin(psi) v`` for psi from psi0 to psi1 (n segments)."""
     psi = np.linspace(psi0, psi1, n + 1)[:, None]

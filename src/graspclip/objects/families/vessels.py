@@ -8,17 +8,19 @@ import numpy as np
 
 from ..assembly import ACROSS_X, Assembly
 from ..meshes import loft_x, prism
-from ..parts import RIM_BAND, loop_handle, open_vessel, vessel_grasps
+from ..parts import loop_handle, open_vessel, rim_pinches, vessel_grasps
 from ..registry import Params, category
 
 HANDLE_CENTRE = 0.55  # a loop handle's middle, as a share of the vessel height
+PITCHER_HANDLE_SPAN = 0.6  # share of the height a pitcher's handle spans
 BOTTLE_SIDES = 16  # facets of a lying bottle: the bottom one keeps it from rolling
 BOTTLE_CHAMFER = 0.92  # radius share at the bottle's base edge
 CAP_LENGTH = 0.018  # m
 CAP_SCALE = 1.12  # cap radius vs neck radius
 
 
-def _handle(p: Params, a: Assembly, mat, v, reach: float, radius: float, span: float, n: int) -> None:
+def _side_handle(a: Assembly, mat, v, reach: float, radius: float, span: float, n: int) -> None:
+    """A loop handle on the +x side, centred at HANDLE_CENTRE of the height, spanning ``span`` of it."""
     zc, half = HANDLE_CENTRE * v.height, span * v.height / 2
     loop_handle(a, mat, v.radius_at(zc) - radius, zc - half, zc + half, reach, radius, n)
 
@@ -31,7 +33,7 @@ def mug(p: Params, a: Assembly) -> None:
     r = p["diameter"] / 2
     mat = a.material(p["material"])
     v = open_vessel(a, mat, r, r * (1 + p["flare"]), p["height"], p["wall"])
-    _handle(p, a, mat, v, p["handle_reach"], p["handle_radius"], p["handle_span"], 4)
+    _side_handle(a, mat, v, p["handle_reach"], p["handle_radius"], p["handle_span"], 4)
     vessel_grasps(a, "body", v, 6, avoid=(0.0,))
 
 
@@ -42,8 +44,7 @@ def cup(p: Params, a: Assembly) -> None:
     r = p["diameter"] / 2
     v = open_vessel(a, a.material(p["material"]), r * p["taper"], r, p["height"], p["wall"], rim="rim")
     vessel_grasps(a, "body", v, 5, thetas=np.linspace(0, math.pi, 5, endpoint=False))
-    z = v.height - RIM_BAND / 2
-    a.ring_pinches("rim", v.radius_at(z) - v.wall / 2, z, v.wall, np.linspace(0.3, 0.3 + 2 * math.pi, 5, endpoint=False))
+    rim_pinches(a, "rim", v, np.linspace(0.3, 0.3 + 2 * math.pi, 5, endpoint=False))
 
 
 @category("bowl", ranges={"diameter": (0.12, 0.18), "height": (0.05, 0.08), "wall": (0.004, 0.007),
@@ -54,9 +55,7 @@ def bowl(p: Params, a: Assembly) -> None:
     v = open_vessel(a, a.material(p["material"]), r * p["foot"], r, p["height"], p["wall"], rim="rim")
     # The body is pinched at mid-wall, inside the rim seen from above; the rim at its top band.
     vessel_grasps(a, "body", v, 5, pinch_z=v.height / 2)
-    z = v.height - RIM_BAND / 2
-    a.ring_pinches("rim", v.radius_at(z) - v.wall / 2, z, v.wall,
-                   np.linspace(math.pi / 5, math.pi / 5 + 2 * math.pi, 5, endpoint=False))
+    rim_pinches(a, "rim", v, np.linspace(math.pi / 5, math.pi / 5 + 2 * math.pi, 5, endpoint=False))
 
 
 @category("pitcher", ranges={"diameter": (0.09, 0.12), "height": (0.16, 0.22), "wall": (0.003, 0.005),
@@ -67,7 +66,7 @@ def pitcher(p: Params, a: Assembly) -> None:
     r = p["diameter"] / 2
     mat = a.material(p["material"])
     v = open_vessel(a, mat, r, r * p["taper"], p["height"], p["wall"])
-    _handle(p, a, mat, v, p["handle_reach"], p["handle_radius"], 0.6, 4)
+    _side_handle(a, mat, v, p["handle_reach"], p["handle_radius"], PITCHER_HANDLE_SPAN, 4)
     # Spout: a lip pulled out of the rim on the side opposite the handle.
     rt, h, s = v.r_top, v.height, p["spout"]
     lip = [(-rt + v.wall, -1.4 * s), (-rt + v.wall, 1.4 * s), (-rt - s, 0.4 * s), (-rt - s, -0.4 * s)]
