@@ -6,13 +6,15 @@ import math
 
 import numpy as np
 
-from ..assembly import Assembly
+from ..assembly import ACROSS_X, Assembly
 from ..meshes import prism
 from ..parts import flat_loop, flat_plate, spoon_bowl, straight_handle
 from ..registry import Params, category
 
 HANDLE_GRASPS = 6
 FORK_TINE_GAP = 0.6  # gap between tines as a share of a tine's width
+RING_ASPECT = 0.85  # a scissors finger ring's width (y) over its length (x)
+FORK_HEAD_THICKNESS = 0.006  # m at most; tines are thinner than a wooden handle
 FLAT_CUTLERY_STYLE = {"metal": "strip", "plastic": "flat", "wood": "oval"}  # wooden handles are thicker
 
 
@@ -63,7 +65,7 @@ def fork(p: Params, a: Assembly) -> None:
     mat = a.material(p["material"])
     info = straight_handle(a, mat, 0.0, lh, p["handle_half_width"], FLAT_CUTLERY_STYLE[p["material"]],
                            HANDLE_GRASPS, taper=p["taper"])
-    thickness = 2 * min(info.half_height, 0.003)
+    thickness = min(2 * info.half_height, FORK_HEAD_THICKNESS)
     neck, hw, x_palm = p["handle_half_width"] * p["taper"], p["head_width"] / 2, lh + p["palm_length"]
     palm = [(lh - 0.003, -neck), (lh - 0.003, neck), (x_palm, hw), (x_palm, -hw)]
     a.add_mesh("head", prism(palm, 0.0, thickness), mat)
@@ -76,7 +78,7 @@ def fork(p: Params, a: Assembly) -> None:
     for x in (x_palm - 0.4 * p["palm_length"], x_palm, x_palm + 0.25 * p["tine_length"],
               x_palm + 0.5 * p["tine_length"]):
         frac = min(1.0, (x - lh) / p["palm_length"])
-        a.grasp("head", x, 0.0, thickness / 2, math.pi / 2, 2 * (neck + (hw - neck) * frac))
+        a.grasp("head", x, 0.0, thickness / 2, ACROSS_X, 2 * (neck + (hw - neck) * frac))
 
 
 @category("cleaver", ranges={"blade_length": (0.15, 0.19), "blade_height": (0.064, 0.078),
@@ -96,7 +98,7 @@ def cleaver(p: Params, a: Assembly) -> None:
 def _scissor_rings(a: Assembly, mat, ring_r: float, wire: float, gap_y: float, x_c: float, z: float) -> None:
     """Two finger rings side by side behind the pivot, lying flat."""
     for side in (1.0, -1.0):
-        flat_loop(a, "handle", mat, (x_c, side * gap_y), ring_r, ring_r * 0.85, wire, z, 0.0, 2 * math.pi, (),
+        flat_loop(a, "handle", mat, (x_c, side * gap_y), ring_r, ring_r * RING_ASPECT, wire, z, 0.0, 2 * math.pi, (),
                   n=10)
 
 
@@ -118,13 +120,13 @@ def scissors(p: Params, a: Assembly) -> None:
     for side in (1.0, -1.0):
         a.capsule_chain("handle", [(-0.008, side * 0.2 * bw, z), (x_c + rr * 0.8, side * gap_y * 0.7, z)], wire, grip)
     _scissor_rings(a, grip, rr, wire, gap_y, x_c, z)
-    outer = gap_y + 0.85 * rr + wire  # half the width across both rings at their centres
+    outer = gap_y + RING_ASPECT * rr + wire  # half the width across both rings at their centres
     for dx in np.linspace(-0.5 * rr, 0.5 * rr, 4):
-        half = gap_y + 0.85 * rr * math.sqrt(1 - (dx / rr) ** 2) + wire
-        a.grasp("handle", x_c + dx, 0.0, z, math.pi / 2, 2 * min(half, outer))
+        half = gap_y + RING_ASPECT * rr * math.sqrt(1 - (dx / rr) ** 2) + wire
+        a.grasp("handle", x_c + dx, 0.0, z, ACROSS_X, 2 * min(half, outer))
     for x in np.linspace(0.15 * lb, 0.6 * lb, 6):  # the closed pair is symmetric about y = 0
         half = bw / 2 - 0.4 * bw * (x + 0.01) / (lb + 0.01)
-        a.grasp("blade", x, 0.0, t, math.pi / 2, 2 * half)
+        a.grasp("blade", x, 0.0, t, ACROSS_X, 2 * half)
 
 
 @category("peeler", ranges={"handle_length": (0.09, 0.12), "handle_half_width": (0.009, 0.013),
@@ -141,7 +143,7 @@ def peeler(p: Params, a: Assembly) -> None:
         a.add("head", "box", (bar, hd / 2, z), steel, (lh + hs - bar, 0.0, z))
         a.add("head", "box", (hs / 2 - 2 * bar, hd / 2 - 2.5 * bar, 0.0008), steel, (lh + hs / 2, 0.0, z))
         for x in np.linspace(lh + 0.2 * hs, lh + 0.85 * hs, 5):
-            a.grasp("head", x, 0.0, z, math.pi / 2, hd)
+            a.grasp("head", x, 0.0, z, ACROSS_X, hd)
         return
     # Y peeler: a frame across the handle's end, the blade at its far side.
     for side in (1.0, -1.0):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..assembly import Assembly
+from ..assembly import ACROSS_X, Assembly
 from ..geometry import rot_z, z_to
 from ..meshes import loft_x
 from ..parts import flat_plate, round_wall, straight_handle
@@ -73,9 +73,9 @@ def _open_jaw(a: Assembly, steel, x_base: float, direction: float, jaw: float, t
     xp = x_base + direction * (base_len + prong_len / 2)
     for side in (1.0, -1.0):
         a.add("head", "box", (prong_len / 2, prong_w / 2, t / 2), steel, (xp, side * (jaw / 2 + prong_w / 2), t / 2))
-        a.grasp("head", xp, side * (jaw / 2 + prong_w / 2), t / 2, math.pi / 2, prong_w)
-    a.grasp("head", xb, 0.0, t / 2, math.pi / 2, 2 * half_span)
-    a.grasp("head", xp, 0.0, t / 2, math.pi / 2, 2 * half_span)  # across both prongs
+        a.grasp("head", xp, side * (jaw / 2 + prong_w / 2), t / 2, ACROSS_X, prong_w)
+    a.grasp("head", xb, 0.0, t / 2, ACROSS_X, 2 * half_span)
+    a.grasp("head", xp, 0.0, t / 2, ACROSS_X, 2 * half_span)  # across both prongs
 
 
 @category("wrench", ranges={"length": (0.12, 0.25), "bar_width": (0.012, 0.02), "thickness": (0.004, 0.007),
@@ -95,7 +95,7 @@ def wrench(p: Params, a: Assembly) -> None:
     cx = -ring_r + 0.3 * ring_w
     round_wall(a, "head", steel, ring_r, ring_r, 0.0, t, ring_w, segments=16, centre=(cx, 0.0))
     for dx in (-0.3 * ring_r, 0.3 * ring_r):
-        a.grasp("head", cx + dx, 0.0, t / 2, math.pi / 2, 2 * math.sqrt(ring_r ** 2 - dx ** 2))
+        a.grasp("head", cx + dx, 0.0, t / 2, ACROSS_X, 2 * math.sqrt(ring_r ** 2 - dx ** 2))
 
 
 @category("trowel", ranges={"blade_length": (0.12, 0.16), "blade_width": (0.05, 0.064),
