@@ -86,6 +86,11 @@ def test_resume_refuses_other_settings_and_foreign_directories(ref_copy, tmp_pat
     other = GenerateConfig(n_scenes=REF_SCENES, seed=REF_SEED + 1, image_size=REF_SIZE)
     with pytest.raises(GraspclipError, match="different settings"):
         generate_dataset(ref_copy, other, progress=False)
+    manifest = json.loads((ref_copy / fmt.MANIFEST).read_text())
+    manifest.update(complete=False, library={**manifest["library"], "fingerprint": "0" * 64})
+    fmt.write_json_atomic(ref_copy / fmt.MANIFEST, manifest)  # as if started with another library
+    with pytest.raises(GraspclipError, match="different object library or ontology"):
+        generate_dataset(ref_copy, reference_config(), progress=False)
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tempfile
@@ -49,6 +50,26 @@ class GenerateConfig:
 
 
 # ---- the library and ontology as plain tables (what planning needs) ---------------------------
+def _fingerprint(lib) -> str:
+    """sha256 over every instance's parameters and grasps and the ontology's YAML files.
+
+    Stored in the manifest and compared on resume, so a directory started with another version
+    of the object library or ontology is refused rather than continued with mixed scenes.
+    """
+    from importlib import resources
+
+    h = hashlib.sha256()
+    for inst in lib:
+        h.update(fmt.dumps_json({"id": inst.instance_id, "category": inst.category,
+                                 "params": {k: inst.params[k] for k in sorted(inst.params)},
+                                 "grasps": [g.to_dict() for g in inst.grasps]}))
+    ontology_dir = resources.files("graspclip.ontology")
+    for name in sorted(p.name for p in ontology_dir.iterdir() if p.name.endswith(".yaml")):
+        h.update(name.encode())
+        h.update(ontology_dir.joinpath(name).read_bytes())
+    return h.hexdigest()
+
+
 def _tables() -> tuple[dict[str, str], dict[str, tuple[str, ...]], dict]:
     from ..objects import library
     from ..ontology import load_ontology
@@ -67,6 +88,7 @@ def _tables() -> tuple[dict[str, str], dict[str, tuple[str, ...]], dict]:
         "parts": len(ont.parts),
         "grasps_per_instance": {"min": min(grasps), "mean": sum(grasps) / len(grasps), "max": max(grasps)},
         "category_pairs": sum(len(ts) for ts in tasks_for.values()),
+        "fingerprint": _fingerprint(lib),
     }
     return instances, tasks_for, summary
 
@@ -101,7 +123,8 @@ _RESUME_KEYS = ("format_version", "generator_version", "seed", "config", "librar
 def _check_resumable(out: Path, old: dict, new: dict) -> None:
     for key in _RESUME_KEYS:
         if old.get(key) != new[key]:
-            what = "settings" if key in ("seed", "config") else key.replace("_", " ")
+            what = {"seed": "settings", "config": "settings",
+                    "library": "object library or ontology"}.get(key, key.replace("_", " "))
             raise GraspclipError(
                 f"{out} already holds a dataset with different {what} ({key} differs from this run's); "
                 "use the original options to resume it, or a new --out directory")
@@ -121,12 +144,19 @@ def _init_worker(scene_config: dict) -> None:
     _worker_state["ontology"] = load_ontology()
 
 
+# Mesa's software rasteriser (llvmpipe, what EGL gives on a machine without a GPU) starts one
+# thread per core in every process; with one worker per core they only fight over the cores.
+RASTERISER_THREADS_ENV = "LP_NUM_THREADS"
+RASTERISER_THREADS_PER_WORKER = "1"
+
+
 def _init_pool_worker(scene_config: dict) -> None:
     """A pool worker ignores Ctrl-C: the parent catches it and terminates the pool, so the user
     sees one message instead of a traceback per worker."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.setdefault(RASTERISER_THREADS_ENV, RASTERISER_THREADS_PER_WORKER)  # a user's choice wins
     _init_worker(scene_config)
 
 
