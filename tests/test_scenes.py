@@ -100,9 +100,12 @@ def test_segmentation_matches_objects_and_parts(light_scene, ont):
         assert obj.bbox_px == (cols.min(), rows.min(), cols.max() + 1, rows.max() + 1)
         allowed = {ont.parts.index(p) for p in ont.categories[obj.category].parts}
         assert set(np.unique(s.part_seg[mask])) == allowed  # light clutter: all parts in view
-        # Grasp centres lie on the part they are annotated on.
-        hits = [s.part_seg[int(g.grasp.y), int(g.grasp.x)] == ont.parts.index(g.part) for g in obj.grasps if g.visible]
-        assert np.mean(hits) >= 0.8
+        # Each visible grasp's rectangle holds the part it is annotated on (its centre may be a gap:
+        # between a fork's tines or a pair of tongs' arms).
+        for g in obj.grasps:
+            if g.visible:
+                region = g.grasp.mask(s.part_seg.shape) & mask
+                assert (s.part_seg[region] == ont.parts.index(g.part)).mean() > 0.5
 
 
 def test_light_clutter_is_upright_and_unoccluded(gen, ont):
@@ -126,6 +129,36 @@ def test_heavy_clutter_stacks_and_occludes(heavy_scenes):
             if not o.upright:
                 assert o.grasps == []  # distractor only
     assert any(knocked) or np.mean(hidden) > 0.1
+
+
+def test_light_layouts_use_true_footprints_without_overlaps():
+    from shapely import affinity
+    from shapely.geometry import Point
+
+    from graspclip.scenes.footprint import instance_footprint
+    from graspclip.scenes.placement import place_light
+
+    insts = [_first(c) for c in ("pan", "hammer", "knife", "spatula", "mug", "spoon")]
+    prints = [instance_footprint(i) for i in insts]
+    for inst, fp in zip(insts, prints):
+        hx, hy, _ = inst.half_extents
+        assert fp.area < 4 * hx * hy  # tighter than the half-extent rectangle ...
+        assert all(fp.buffer(0.005).contains(Point(g.x, g.y)) for g in inst.grasps)  # ... yet holds every grasp
+    assert prints[0].area < 0.8 * 4 * insts[0].half_extents[0] * insts[0].half_extents[1]  # a pan is no rectangle
+    config = SceneConfig()
+    for seed in range(5):
+        poses = place_light(np.random.default_rng(seed), [i.half_extents for i in insts], config, prints)
+        placed = []
+        for p, fp in zip(poses, prints):
+            w, _, _, z = p.quaternion
+            placed.append(affinity.translate(affinity.rotate(fp, 2 * math.atan2(z, w), origin=(0, 0), use_radians=True),
+                                             p.position[0], p.position[1]))
+        stacked = [p.position[2] > config.drop_height_m + 1e-9 for p in poses]
+        for a in range(len(placed)):
+            for b in range(a + 1, len(placed)):
+                if not (stacked[a] or stacked[b]):
+                    assert placed[a].distance(placed[b]) >= config.light_gap_m - 1e-9
+        assert not any(stacked)
 
 
 def test_knife_along_image_x_has_handle_grasps_across_it(still_gen, ont):

@@ -97,29 +97,37 @@ def test_camera_jitter_stays_small_and_keeps_the_table_centre_in_view():
         assert np.linalg.norm(hit[:2]) <= 2 * config.camera_pos_jitter_m
 
 
-def _footprint_boxes(poses, extents):
-    boxes = []
+def _footprints(poses, extents):
+    """(polygon, AABB half sizes) of each spawned footprint, from the pose's yaw (shapely)."""
+    from shapely.geometry import Polygon
+
+    out = []
     for p, (hx, hy, _) in zip(poses, extents):
-        w, x, y, z = p.quaternion
+        w, _, _, z = p.quaternion
         yaw = 2 * math.atan2(z, w)
-        c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
-        boxes.append((p.position[0], p.position[1], c * hx + s * hy, s * hx + c * hy))
-    return boxes
+        c, s = math.cos(yaw), math.sin(yaw)
+        corners = [(p.position[0] + c * u - s * v, p.position[1] + s * u + c * v)
+                   for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
+        out.append((Polygon(corners), (abs(c) * hx + abs(s) * hy, abs(s) * hx + abs(c) * hy)))
+    return out
 
 
 def test_light_placement_is_upright_apart_and_inside_the_workspace():
     config = SceneConfig()
-    extents = [(0.12, 0.012, 0.01), (0.05, 0.04, 0.05), (0.08, 0.02, 0.008), (0.1, 0.015, 0.01), (0.06, 0.06, 0.04)]
+    extents = [(0.12, 0.012, 0.01), (0.05, 0.04, 0.05), (0.08, 0.02, 0.008), (0.1, 0.015, 0.01), (0.06, 0.06, 0.04),
+               (0.15, 0.02, 0.01)]
     for seed in range(10):
         poses = place_light(np.random.default_rng(seed), extents, config)
-        boxes = _footprint_boxes(poses, extents)
-        half = config.workspace_m / 2
-        for i, (x, y, ex, ey) in enumerate(boxes):
+        prints = _footprints(poses, extents)
+        for i, (poly, (ex, ey)) in enumerate(prints):
+            x, y = poses[i].position[:2]
+            # Even the object's top stays in view (perspective shrinks the view higher up).
+            half = config.workspace_m / 2 * (1 - 2 * extents[i][2] / config.camera_height_m)
             assert abs(x) + ex <= half + 1e-9 and abs(y) + ey <= half + 1e-9
             assert poses[i].position[2] == pytest.approx(config.drop_height_m)
             assert abs(poses[i].quaternion[1]) < 1e-12 and abs(poses[i].quaternion[2]) < 1e-12  # yaw only
-            for x2, y2, ex2, ey2 in boxes[i + 1:]:
-                assert abs(x - x2) >= ex + ex2 or abs(y - y2) >= ey + ey2
+            for other, _ in prints[i + 1:]:
+                assert poly.distance(other) >= config.light_gap_m - 1e-9
 
 
 def test_heavy_placement_piles_objects_up():

@@ -26,7 +26,7 @@ class SceneConfig:
     camera_roll_jitter_deg: float = 3.0  # max rotation about the optical axis
     # ---- placement ----------------------------------------------------------------------
     placement_margin_m: float = 0.02  # footprints stay this far inside the workspace edge
-    light_gap_m: float = 0.015  # min gap between footprints in light clutter
+    light_gap_m: float = 0.01  # min gap between footprints in light clutter
     drop_height_m: float = 0.003  # light clutter: spawn this far above the table / support
     # ---- physics ------------------------------------------------------------------------
     timestep_s: float = 0.004

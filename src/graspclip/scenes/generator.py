@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from dataclasses import dataclass
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -10,8 +11,9 @@ from ..errors import GraspclipError
 from ..grasp import Grasp
 from .annotate import bbox_of_mask, collision_free, project_grasps, visibility
 from .camera import backproject_heights, extrinsics_matrix, intrinsics_matrix, sample_camera_pose
-from .compose import CAMERA_NAME, compose_world, object_prefix
+from .compose import CAMERA_NAME, Attachment, compose_world, object_prefix
 from .config import CLUTTER_LEVELS, MAX_OBJECTS, MIN_OBJECTS, SceneConfig
+from .footprint import instance_footprint
 from .physics import drop_and_settle
 from .placement import SpawnPose, place_heavy, place_light
 from .render import SceneRenderer
@@ -20,6 +22,17 @@ from .textures import TABLE_TEXTURE_NAME, paint_texture
 
 # Open containers something can be dropped into in heavy clutter (narrow-necked ones excluded).
 CONTAINER_CATEGORIES = frozenset({"mug", "cup", "bowl", "pan", "pot"})
+
+
+@dataclass
+class SceneWorld:
+    """A scene together with the live MuJoCo world it was rendered from, to simulate further
+    (a robot trial). ``data`` holds the settled state the images show."""
+
+    scene: Scene
+    model: Any  # mujoco.MjModel, including any attachments
+    data: Any  # mujoco.MjData
+    camera_id: int
 
 
 class SceneGenerator:
@@ -33,6 +46,7 @@ class SceneGenerator:
         self._part_ids = {p: k for k, p in enumerate(self._ontology.parts)}
         self._renderer = SceneRenderer(self.config.image_size, self.config.image_size)
         self._mjcf_cache: dict[tuple[str, str], tuple[str, str]] = {}
+        self._footprints: dict[str, object] = {}
 
     @property
     def part_names(self) -> tuple[str, ...]:
@@ -47,6 +61,11 @@ class SceneGenerator:
         if key not in self._mjcf_cache:
             self._mjcf_cache[key] = inst.mjcf(prefix)
         return self._mjcf_cache[key]
+
+    def _footprint(self, inst):
+        if inst.instance_id not in self._footprints:
+            self._footprints[inst.instance_id] = instance_footprint(inst)
+        return self._footprints[inst.instance_id]
 
     def _geom_labels(self, model, n_objects: int) -> tuple[np.ndarray, np.ndarray]:
         """Per geom id: object index (-1 for the table) and part id (-1 none), from geom names."""
@@ -81,6 +100,23 @@ class SceneGenerator:
         ``spawn_poses`` (one per instance) replaces the random placement, for hand-built layouts;
         physics still settles them.
         """
+        return self.generate_world(seed, instance_ids, clutter, spawn_poses).scene
+
+    def render(self, world: SceneWorld) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """RGB, depth (m) and geom ids of ``world``'s current state through the scene camera."""
+        if self._renderer._model is not world.model:
+            self._renderer.load(world.model)
+        return self._renderer.render(world.data, world.camera_id)
+
+    def generate_world(self, seed: int, instance_ids: Sequence[str], clutter: str = "light",
+                       spawn_poses: Sequence[SpawnPose] | None = None,
+                       attachments: Sequence[Attachment] = ()) -> SceneWorld:
+        """:meth:`generate`, also returning the compiled model and settled data.
+
+        ``attachments`` (e.g. a robot gripper, parked out of view) are composed into the same
+        world; they draw nothing from the scene's random stream, so the scene is the same as
+        without them as long as they stay out of the camera's view.
+        """
         import mujoco
 
         from ..objects import get_instance
@@ -95,12 +131,12 @@ class SceneGenerator:
                 raise GraspclipError(f"{len(spawn_poses)} spawn poses for {len(instances)} objects")
             poses = list(spawn_poses)
         elif clutter == "light":
-            poses = place_light(rng, extents, cfg)
+            poses = place_light(rng, extents, cfg, [self._footprint(inst) for inst in instances])
         else:
             poses = place_heavy(rng, extents, [inst.category in CONTAINER_CATEGORIES for inst in instances], cfg)
         camera_pose = sample_camera_pose(rng, cfg)
         world = compose_world(rng, cfg, camera_pose,
-                              [self._mjcf(inst, object_prefix(i)) for i, inst in enumerate(instances)])
+                              [self._mjcf(inst, object_prefix(i)) for i, inst in enumerate(instances)], attachments)
 
         model = mujoco.MjModel.from_xml_string(world.xml)
         paint_texture(model, TABLE_TEXTURE_NAME, world.table_texture)
@@ -134,9 +170,10 @@ class SceneGenerator:
                           for k, g in enumerate(inst.grasps)]
             objects.append(SceneObject(i, inst.instance_id, inst.category, state.position, state.quaternion, upright,
                                        bbox_of_mask(mask), grasps, state.tilt_deg, int(mask.sum())))
-        return Scene(seed=int(seed), clutter=clutter, config=cfg, intrinsics=intrinsics, extrinsics=extrinsics,
-                     objects=objects, part_names=self.part_names, rgb=rgb, depth=depth, instance_seg=instance_seg,
-                     part_seg=part_seg, settle_steps=settled.steps)
+        scene = Scene(seed=int(seed), clutter=clutter, config=cfg, intrinsics=intrinsics, extrinsics=extrinsics,
+                      objects=objects, part_names=self.part_names, rgb=rgb, depth=depth, instance_seg=instance_seg,
+                      part_seg=part_seg, settle_steps=settled.steps)
+        return SceneWorld(scene, model, data, cam_id)
 
 
 def _grasp(pg, k: int) -> Grasp:
