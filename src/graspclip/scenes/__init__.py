@@ -10,13 +10,15 @@ object's annotated grasps are projected into the top-down image and kept as grou
 where they are visible and the fingers would not hit a neighbour.
 """
 
+from .compose import Attachment
 from .config import CLUTTER_LEVELS, MAX_OBJECTS, MIN_OBJECTS, SceneConfig
-from .generator import SceneGenerator
+from .generator import SceneGenerator, SceneWorld
 from .placement import SpawnPose
 from .scene import ProjectedGrasp, Scene, SceneObject
 from .tasks import TaskAnnotation, task_annotations
 
 __all__ = [
+    "Attachment",
     "CLUTTER_LEVELS",
     "MAX_OBJECTS",
     "MIN_OBJECTS",
@@ -25,6 +27,7 @@ __all__ = [
     "SceneConfig",
     "SceneGenerator",
     "SceneObject",
+    "SceneWorld",
     "SpawnPose",
     "TaskAnnotation",
     "task_annotations",

@@ -37,6 +37,20 @@ def object_prefix(index: int) -> str:
 
 
 @dataclass(frozen=True)
+class Attachment:
+    """Extra MJCF composed into a scene's world, e.g. a robot gripper parked out of view.
+
+    ``body`` goes into the worldbody after the objects (so the objects' qpos addresses do not
+    change), ``assets`` into the asset section and ``sections`` (top-level elements such as
+    ``<actuator>``, ``<equality>``) after the worldbody.
+    """
+
+    body: str
+    assets: str = ""
+    sections: str = ""
+
+
+@dataclass(frozen=True)
 class WorldSpec:
     xml: str
     table_texture: np.ndarray  # (TABLE_TEXTURE_PX, TABLE_TEXTURE_PX, 3) uint8, painted after compiling
@@ -64,8 +78,12 @@ def _lights_xml(rng: np.random.Generator, config: SceneConfig) -> str:
 
 
 def compose_world(rng: np.random.Generator, config: SceneConfig, camera: CameraPose,
-                  objects: Sequence[tuple[str, str]]) -> WorldSpec:
-    """MJCF for a table scene holding ``objects``, each an ``(assets_xml, body_xml)`` pair."""
+                  objects: Sequence[tuple[str, str]], attachments: Sequence[Attachment] = ()) -> WorldSpec:
+    """MJCF for a table scene holding ``objects``, each an ``(assets_xml, body_xml)`` pair.
+
+    ``attachments`` add MJCF that draws nothing from ``rng``, so a scene looks the same with or
+    without them.
+    """
     kind = TABLE_TEXTURE_KINDS[int(rng.integers(len(TABLE_TEXTURE_KINDS)))]
     texture = table_texture(rng, kind)
     repeat = rng.uniform(*TEXREPEAT_RANGE) * 2 * TABLE_HALF_M
@@ -74,8 +92,9 @@ def compose_world(rng: np.random.Generator, config: SceneConfig, camera: CameraP
     ambient = rng.uniform(*AMBIENT_RANGE)
     lights = _lights_xml(rng, config)
     size = config.image_size
-    assets = "\n    ".join(a for a, _ in objects if a)
-    bodies = "\n    ".join(b for _, b in objects)
+    assets = "\n    ".join([a for a, _ in objects if a] + [a.assets for a in attachments if a.assets])
+    bodies = "\n    ".join([b for _, b in objects] + [a.body for a in attachments])
+    sections = "".join(f"  {a.sections}\n" for a in attachments if a.sections)
     xml = f"""<mujoco model="graspclip_scene">
   <compiler angle="radian"/>
   <option timestep="{config.timestep_s:.6g}" integrator="implicitfast"/>
@@ -97,6 +116,6 @@ def compose_world(rng: np.random.Generator, config: SceneConfig, camera: CameraP
     <camera name="{CAMERA_NAME}" pos="{_fmt(camera.position)}" quat="{_fmt(camera.quaternion_wxyz())}" fovy="{config.fovy_deg:.6g}"/>
     {bodies}
   </worldbody>
-</mujoco>
+{sections}</mujoco>
 """
     return WorldSpec(xml, texture, kind)
