@@ -61,23 +61,33 @@ def test_quaternion_matrix_matches_mujoco():
 
 def test_visibility_own_versus_covering_object():
     seg = np.full((SIZE, SIZE), -1, np.int16)
-    seg[45:55, 10:90] = 0  # object 0: a horizontal bar (a handle)
+    heights = np.zeros((SIZE, SIZE), np.float32)
+    seg[45:55, 10:90] = 0  # object 0: a horizontal bar (a handle), 1 cm high, grasped at 5 mm
+    heights[45:55, 10:90] = 0.01
     seg[40:60, 60:80] = 1  # object 1 lies across its right part
-    pg = _grasps([[30, 50], [70, 50], [50, 50]], [math.pi / 2] * 3)  # closing across the bar
-    vis = visibility(pg, 0, seg, 0.6)
-    assert vis.tolist() == [True, False, True]
-    assert visibility(pg, 1, seg, 0.6).tolist() == [False, True, False]
-    # Table pixels inside the centre region do not count against a thin part.
+    heights[40:60, 60:80] = 0.015
+    pg = _grasps([[30, 50], [70, 50], [50, 50]], [math.pi / 2] * 3, z=0.005)  # closing across the bar
+    assert visibility(pg, 0, seg, heights, 0.6).tolist() == [True, False, True]
+    # Object 1's own grasp (at its height) is visible where it lies on top.
+    assert visibility(_grasps([[70, 50]], [math.pi / 2], z=0.012), 1, seg, heights, 0.6).tolist() == [True]
+    # Table pixels inside the region do not count against a thin part ...
     thin = np.full((SIZE, SIZE), -1, np.int16)
     thin[49:51, :] = 0
-    assert visibility(_grasps([[50, 50]], [math.pi / 2]), 0, thin, 0.6).tolist() == [True]
+    flat = np.zeros((SIZE, SIZE), np.float32)
+    assert visibility(_grasps([[50, 50]], [math.pi / 2], z=0.0), 0, thin, flat, 0.6).tolist() == [True]
+    # ... nor do the pixels of an object underneath it (a spoon lying in a pan).
+    support = np.ones((SIZE, SIZE), np.int16)
+    support[49:51, :] = 0
+    lying = np.full((SIZE, SIZE), 0.004, np.float32)
+    lying[49:51, :] = 0.01
+    assert visibility(_grasps([[50, 50]], [math.pi / 2], z=0.008), 0, support, lying, 0.6).tolist() == [True]
     # A grasp holding two arms with a gap between them (tongs): its very centre shows table.
     arms = np.full((SIZE, SIZE), -1, np.int16)
     arms[42:45, :] = 0
     arms[55:58, :] = 0
-    assert visibility(_grasps([[50, 50]], [math.pi / 2]), 0, arms, 0.6).tolist() == [True]
+    assert visibility(_grasps([[50, 50]], [math.pi / 2], z=0.0), 0, arms, flat, 0.6).tolist() == [True]
     # Off the image: never visible.
-    assert visibility(_grasps([[-5, 50]], [0.0]), 0, seg, 0.6).tolist() == [False]
+    assert visibility(_grasps([[-5, 50]], [0.0]), 0, seg, heights, 0.6).tolist() == [False]
 
 
 def test_collision_needs_another_object_above_the_fingertips():
@@ -101,6 +111,12 @@ def test_collision_needs_another_object_above_the_fingertips():
     assert collision_free(pg, 0, seg, heights, 0.01, 0.03).tolist() == [True]
     edge = _grasps([[30, 3]], [math.pi / 2], width=20, height=8, finger=4, z=0.005)
     assert collision_free(edge, 0, seg, heights, 0.01, 0.03).tolist() == [True]
+    # What the object rests on stops the fingers like the table: a floor 3 mm up, support at 4 mm.
+    support = seg.copy()
+    support[support == -1] = 2
+    floor = np.where(support == 2, np.float32(0.003), heights)
+    assert collision_free(pg, 0, support, floor, 0.01, 0.03).tolist() == [False]
+    assert collision_free(pg, 0, support, floor, 0.01, 0.03, support_z=0.004).tolist() == [True]
     # A neighbour beside the opening (not in a finger footprint) does not matter.
     seg[48:52, 40:44] = 1
     heights[48:52, 40:44] = 0.2

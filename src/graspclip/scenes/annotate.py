@@ -97,31 +97,37 @@ def _lookup(image: np.ndarray, pts: np.ndarray, fill) -> np.ndarray:
     return out
 
 
-def visibility(pg: ProjectedGrasps, own: int, instance_seg: np.ndarray, min_fraction: float) -> np.ndarray:
-    """(G,) bool: the region between the jaws shows mostly this object rather than another one.
+def visibility(pg: ProjectedGrasps, own: int, instance_seg: np.ndarray, heights: np.ndarray,
+               min_fraction: float) -> np.ndarray:
+    """(G,) bool: between the jaws, this object is seen rather than something lying on top of it.
 
-    Table pixels are left out of the ratio: the opening of a grasp is wider than the part it
-    holds (a thin handle, a rim, two arms), so the region legitimately shows table as well.
+    Counted in the region between the jaws: this object's pixels against *occluders*, pixels of
+    other objects whose surface is above the grasp centre. Table pixels and those of objects
+    underneath (a pan the spoon lies in) are left out: the opening is wider than the part it
+    holds (a thin handle, a rim, two arms), so the region legitimately shows what is below.
     """
     half_along = np.maximum(pg.width_px * VISIBILITY_REGION_ALONG / 2, MIN_REGION_HALF_PX)
     half_across = np.maximum(pg.height_px * VISIBILITY_REGION_ACROSS / 2, MIN_REGION_HALF_PX)
     pts = _sample_rects(pg.centres, pg.axes, np.zeros(len(pg.theta)), half_along, half_across)
     ids = _lookup(instance_seg, pts, OUTSIDE)
+    z = _lookup(heights, pts, np.float32(-np.inf))
     mine = (ids == own).sum(axis=1)
-    others = ((ids >= 0) & (ids != own)).sum(axis=1)
+    occluders = ((ids >= 0) & (ids != own) & (z > pg.z_world[:, None])).sum(axis=1)
     h, w = instance_seg.shape
     centre_inside = (pg.centres[:, 0] >= 0) & (pg.centres[:, 0] < w) & (pg.centres[:, 1] >= 0) & (pg.centres[:, 1] < h)
-    return centre_inside & (mine > 0) & (mine >= min_fraction * (mine + others))
+    return centre_inside & (mine > 0) & (mine >= min_fraction * (mine + occluders))
 
 
 def collision_free(pg: ProjectedGrasps, own: int, instance_seg: np.ndarray, heights: np.ndarray, margin_m: float,
-                   max_fraction: float) -> np.ndarray:
+                   max_fraction: float, support_z: float = 0.0) -> np.ndarray:
     """(G,) bool: neither finger footprint lands on another object standing above the fingertips.
 
     A footprint is the finger's rectangle just outside each end of the opening (finger
     thickness along the closing axis, jaw size across). Table pixels are free; pixels of other
     objects collide when their surface (from the depth map) is higher than the grasp centre
-    minus ``margin_m``, the depth the fingertips reach below it. Samples off the image are free.
+    minus ``margin_m`` (the depth the fingertips reach below it) and higher than ``support_z``:
+    what the object rests on (a pan floor under a spoon) stops the fingers as the table does.
+    Samples off the image are free.
     """
     free = np.ones(len(pg.theta), bool)
     half_finger = pg.finger_px / 2
@@ -130,7 +136,7 @@ def collision_free(pg: ProjectedGrasps, own: int, instance_seg: np.ndarray, heig
         pts = _sample_rects(pg.centres, pg.axes, offset, half_finger, pg.height_px / 2)
         ids = _lookup(instance_seg, pts, OUTSIDE)
         z = _lookup(heights, pts, np.float32(-np.inf))
-        hits = (ids >= 0) & (ids != own) & (z > (pg.z_world - margin_m)[:, None])
+        hits = (ids >= 0) & (ids != own) & (z > np.maximum(pg.z_world - margin_m, support_z)[:, None])
         free &= hits.mean(axis=1) <= max_fraction
     return free
 

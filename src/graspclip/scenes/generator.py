@@ -22,6 +22,9 @@ from .textures import TABLE_TEXTURE_NAME, paint_texture
 
 # Open containers something can be dropped into in heavy clutter (narrow-necked ones excluded).
 CONTAINER_CATEGORIES = frozenset({"mug", "cup", "bowl", "pan", "pot"})
+# Surfaces up to this far above an object's bottom count as what it rests on (fingers stop there
+# as on the table): a pan floor is not flat under a spoon lying in it.
+SUPPORT_TOLERANCE_M = 0.005
 
 
 @dataclass
@@ -163,8 +166,10 @@ class SceneGenerator:
                 table = np.array([[g.x, g.y, g.z, g.theta, g.width] for g in inst.grasps], float)
                 pg = project_grasps(table, state.position, state.quaternion, intrinsics, extrinsics,
                                     cfg.jaw_size_m, cfg.finger_thickness_m)
-                vis = visibility(pg, i, instance_seg, cfg.visible_fraction)
-                free = collision_free(pg, i, instance_seg, heights, cfg.collision_margin_m, cfg.max_collision_fraction)
+                vis = visibility(pg, i, instance_seg, heights, cfg.visible_fraction)
+                # The object's own bottom (its body origin) plus a tolerance is its support level.
+                free = collision_free(pg, i, instance_seg, heights, cfg.collision_margin_m, cfg.max_collision_fraction,
+                                      float(state.position[2]) + SUPPORT_TOLERANCE_M)
                 grasps = [ProjectedGrasp(_grasp(pg, k), g.part, bool(vis[k]), bool(free[k]), k, float(pg.z_world[k]),
                                          float(pg.depth[k]), float(g.width))
                           for k, g in enumerate(inst.grasps)]
