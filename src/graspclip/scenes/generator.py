@@ -107,7 +107,7 @@ class SceneGenerator:
 
     def render(self, world: SceneWorld) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """RGB, depth (m) and geom ids of ``world``'s current state through the scene camera."""
-        if self._renderer._model is not world.model:
+        if self._renderer.model is not world.model:
             self._renderer.load(world.model)
         return self._renderer.render(world.data, world.camera_id)
 
@@ -177,7 +177,7 @@ class SceneGenerator:
                                        bbox_of_mask(mask), grasps, state.tilt_deg, int(mask.sum())))
         scene = Scene(seed=int(seed), clutter=clutter, config=cfg, intrinsics=intrinsics, extrinsics=extrinsics,
                       objects=objects, part_names=self.part_names, rgb=rgb, depth=depth, instance_seg=instance_seg,
-                      part_seg=part_seg, settle_steps=settled.steps)
+                      part_seg=part_seg, settle_steps=settled.steps, settled=settled.settled)
         return SceneWorld(scene, model, data, cam_id)
 
 

@@ -27,6 +27,11 @@ class SceneRenderer:
         self._scene = None
         self._option = None
 
+    @property
+    def model(self):
+        """The model last passed to :meth:`load` (None before the first)."""
+        return self._model
+
     # ---- lifetime -----------------------------------------------------------------------
     def _ensure_gl(self) -> None:
         if self._gl is None:

@@ -97,7 +97,8 @@ class Scene:
     depth: np.ndarray | None = None  # (H, W) float32 metres, camera z-depth
     instance_seg: np.ndarray | None = None  # (H, W) int16, -1 table / background
     part_seg: np.ndarray | None = None  # (H, W) int16, -1 none
-    settle_steps: int = 0  # physics steps taken before the objects came to rest
+    settle_steps: int = 0  # physics steps simulated
+    settled: bool = True  # False if the time limit came before every object was at rest
 
     @property
     def image_shape(self) -> tuple[int, int]:
@@ -109,7 +110,7 @@ class Scene:
                 "intrinsics": np.asarray(self.intrinsics, float).tolist(),
                 "extrinsics": np.asarray(self.extrinsics, float).tolist(),
                 "objects": [o.to_dict() for o in self.objects], "part_names": list(self.part_names),
-                "settle_steps": int(self.settle_steps)}
+                "settle_steps": int(self.settle_steps), "settled": bool(self.settled)}
 
     @classmethod
     def from_dict(cls, d: dict, rgb: np.ndarray | None = None, depth: np.ndarray | None = None,
@@ -120,6 +121,7 @@ class Scene:
                        extrinsics=np.asarray(d["extrinsics"], np.float64),
                        objects=[SceneObject.from_dict(o) for o in d["objects"]],
                        part_names=tuple(d["part_names"]), rgb=rgb, depth=depth, instance_seg=instance_seg,
-                       part_seg=part_seg, settle_steps=int(d.get("settle_steps", 0)))
+                       part_seg=part_seg, settle_steps=int(d.get("settle_steps", 0)),
+                       settled=bool(d.get("settled", True)))
         except KeyError as exc:
             raise ValueError(f"scene metadata is missing the key {exc.args[0]!r}") from None
