@@ -46,10 +46,12 @@ def _init(size: int) -> None:
     _state["gen"] = gen
 
 
-def _one(item: tuple[int, list[str], str]) -> tuple[int, int]:
+def _one(item: tuple[int, list[str], str]) -> tuple[int, int, float]:
+    """(objects, valid grasps, CPU seconds of this process, renderer threads included)."""
     seed, ids, clutter = item
+    cpu = time.process_time()
     scene = _state["gen"].generate(seed, ids, clutter)
-    return len(scene.objects), sum(len(o.valid_grasps) for o in scene.objects)
+    return len(scene.objects), sum(len(o.valid_grasps) for o in scene.objects), time.process_time() - cpu
 
 
 def _gl_renderer() -> str:
@@ -82,7 +84,7 @@ def machine_info() -> str:
             f"load average {', '.join(f'{v:.2f}' for v in load)}")
 
 
-def run(workers: int, plan, size: int) -> tuple[float, float, int]:
+def run(workers: int, plan, size: int) -> tuple[float, float, int, float]:
     ctx = mp.get_context("spawn")
     t0 = time.perf_counter()
     with ctx.Pool(workers, initializer=_init, initargs=(size,)) as pool:
@@ -90,7 +92,7 @@ def run(workers: int, plan, size: int) -> tuple[float, float, int]:
         t1 = time.perf_counter()
         results = pool.map(_one, plan, chunksize=1)
         t2 = time.perf_counter()
-    return t1 - t0, t2 - t1, sum(v for _, v in results)
+    return t1 - t0, t2 - t1, sum(r[1] for r in results), sum(r[2] for r in results) / len(results)
 
 
 def main() -> None:
@@ -104,9 +106,12 @@ def main() -> None:
     plan = _plan(args.scenes, args.seed)
     print(f"{args.scenes} scenes at {args.size}x{args.size}, 1-6 objects, half light / half heavy clutter")
     for w in args.workers:
-        startup, elapsed, grasps = run(w, plan, args.size)
+        startup, elapsed, grasps, cpu = run(w, plan, args.size)
         print(f"workers={w}: {args.scenes / elapsed:6.2f} scenes/s  ({elapsed:.2f} s for {args.scenes}; "
-              f"start-up {startup:.2f} s; {grasps / args.scenes:.1f} valid grasps per scene)")
+              f"{1000 * cpu:.0f} ms CPU per scene; start-up {startup:.2f} s; "
+              f"{grasps / args.scenes:.1f} valid grasps per scene)")
+    # Other processes on the machine take their share: the load average tells how contended it was.
+    print(f"load average after: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":
