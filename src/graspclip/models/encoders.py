@@ -1,0 +1,133 @@
+"""Frozen encoders behind one interface, and a registry of the configurations graspclip ships.
+
+An encoder is a visual backbone (images in [0, 1] -> ``VisualFeatures``) composed with a text
+backbone (instructions -> ``TextFeatures``). Both are frozen: no parameter requires a gradient,
+they run under ``no_grad``, and they stay in eval mode even when the parent model is put in
+``train()`` (BatchNorm statistics and dropout of a frozen network must not change).
+
+    create_encoder("offline")                       # ImageNet EfficientNet-Lite0 + MiniLM-L6 (default)
+    create_encoder("clip-rn50", weights="openai")   # the paper's CLIP RN50 (tag, file, or None = random)
+    create_encoder("random", seed=0)                # offline architectures, untrained (ablation)
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Callable, Sequence
+
+import torch
+from torch import nn
+
+from ..errors import GraspclipError
+from .features import TextFeatures, VisualFeatures
+from .instructions import validate_instructions
+
+DEFAULT_ENCODER = "offline"
+DEFAULT_SEED = 0
+
+
+class FrozenEncoder(nn.Module):
+    """A frozen visual backbone and text backbone, exposing their output sizes for fusion."""
+
+    def __init__(self, visual: nn.Module, text: nn.Module):
+        super().__init__()
+        self.visual = visual
+        self.text = text
+        self.requires_grad_(False)
+        self.train(False)
+
+    @property
+    def channels(self) -> tuple[int, int, int]:
+        """Channels of (low, mid, high)."""
+        return tuple(self.visual.channels)
+
+    @property
+    def sentence_dim(self) -> int:
+        return self.text.sentence_dim
+
+    @property
+    def token_dim(self) -> int:
+        return self.text.token_dim
+
+    @property
+    def max_tokens(self) -> int:
+        return self.text.max_tokens
+
+    def train(self, mode: bool = True) -> "FrozenEncoder":
+        return super().train(False)  # frozen means frozen, whatever the parent asks
+
+    @torch.no_grad()
+    def encode_visual(self, images: torch.Tensor) -> VisualFeatures:
+        if images.ndim != 4 or images.shape[1] != 3:
+            raise GraspclipError(f"images must be (B, 3, H, W), got {tuple(images.shape)}")
+        return self.visual(images)
+
+    @torch.no_grad()
+    def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
+        return self.text(validate_instructions(instructions))
+
+
+# ---- registry -------------------------------------------------------------------------------
+_ENCODERS: dict[str, Callable[..., FrozenEncoder]] = {}
+
+
+def register_encoder(name: str):
+    """Decorator: make ``fn(**options) -> FrozenEncoder`` available as ``create_encoder(name)``."""
+    def decorate(fn: Callable[..., FrozenEncoder]):
+        if name in _ENCODERS:
+            raise ValueError(f"encoder {name!r} is already registered")
+        _ENCODERS[name] = fn
+        return fn
+    return decorate
+
+
+def list_encoders() -> list[str]:
+    return sorted(_ENCODERS)
+
+
+def create_encoder(name: str = DEFAULT_ENCODER, **options) -> FrozenEncoder:
+    if name not in _ENCODERS:
+        raise GraspclipError(f"unknown encoder {name!r}; choose one of {', '.join(list_encoders())}")
+    try:
+        return _ENCODERS[name](**options)
+    except TypeError as exc:  # a misspelt option: say which encoder rejected it
+        raise GraspclipError(f"encoder {name!r} does not accept options {sorted(options)}: {exc}") from exc
+
+
+@contextlib.contextmanager
+def seeded(seed: int):
+    """Deterministic initialisation without disturbing the caller's global RNG stream."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        yield
+
+
+# ---- the shipped configurations -------------------------------------------------------------
+def _offline_architecture(pretrained: bool) -> FrozenEncoder:
+    from .efficientnet import EfficientNetLite0
+    from .minilm import MiniLM
+
+    return FrozenEncoder(EfficientNetLite0(pretrained=pretrained), MiniLM(pretrained=pretrained))
+
+
+@register_encoder("offline")
+def offline_encoder() -> FrozenEncoder:
+    """ImageNet EfficientNet-Lite0 and all-MiniLM-L6-v2, both from PyPI packages (no download)."""
+    return _offline_architecture(pretrained=True)
+
+
+@register_encoder("random")
+def random_encoder(seed: int = DEFAULT_SEED) -> FrozenEncoder:
+    """The offline architectures with seeded random weights: the no-pre-training ablation."""
+    with seeded(seed):
+        return _offline_architecture(pretrained=False)
+
+
+@register_encoder("clip-rn50")
+def clip_rn50_encoder(weights: str | None = None, seed: int = DEFAULT_SEED) -> FrozenEncoder:
+    """The paper's CLIP RN50 visual and text towers. ``seed`` only matters for random weights."""
+    from .clip_rn50 import ClipResNetVisual, ClipText, load_clip_rn50
+
+    with seeded(seed):
+        clip = load_clip_rn50(weights)
+    return FrozenEncoder(ClipResNetVisual(clip.visual), ClipText(clip))
