@@ -70,6 +70,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     v.add_argument("dir", type=Path)
     v.set_defaults(data_handler=_verify)
 
+    from ..data.importers.commands import register_io_commands  # import / export / label: docs/importing.md
+    register_io_commands(sub)
+
 
 def run(args) -> int:
     return args.data_handler(args)
