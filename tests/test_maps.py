@@ -80,3 +80,13 @@ def test_codec_dict_round_trip():
     assert GraspMapCodec.from_dict(c.to_dict()) == c
     with pytest.raises(ValueError, match="unknown"):
         GraspMapCodec.from_dict({"bogus": 1})
+
+
+def test_decode_noisy_and_empty_maps():
+    rng = np.random.default_rng(0)
+    q = rng.random((80, 80))
+    out = CODEC.decode(q, rng.random((120, 80, 80)), rng.random((80, 80)), (320, 320), top_k=10)
+    assert len(out) == 10 and all(0 <= g.x < 320 and 0 <= g.y < 320 for g in out)
+    assert [g.score for g in out] == sorted((g.score for g in out), reverse=True)
+    zeros = np.zeros((80, 80))
+    assert CODEC.decode(zeros, np.zeros((120, 80, 80)), zeros, (320, 320), top_k=3) == []

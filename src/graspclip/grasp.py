@@ -104,7 +104,9 @@ class Grasp:
         """
         import shapely
 
-        p, q = self.polygon(), other.polygon()
+        # Areas taken on the same snapped polygons, so identical rectangles score exactly 1.
+        p = shapely.set_precision(self.polygon(), IOU_GRID_PX)
+        q = shapely.set_precision(other.polygon(), IOU_GRID_PX)
         inter = shapely.intersection(p, q, grid_size=IOU_GRID_PX).area
         union = p.area + q.area - inter
         return float(min(max(inter / union, 0.0), 1.0)) if union > 0 else 0.0

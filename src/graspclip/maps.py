@@ -128,13 +128,19 @@ class GraspMapCodec:
         w = np.divide(w, weight, out=np.asarray(width, np.float64).copy(), where=weight > 1e-6)
 
         min_dist = max(1.0, self.peak_min_distance * s)
-        peaks = q == maximum_filter(q, size=3, mode="constant", cval=-np.inf)
+        # Local maxima with some quality: an all-zero background is not a grasp.
+        peaks = (q == maximum_filter(q, size=3, mode="constant", cval=-np.inf)) & (q > 0)
         rows, cols = np.nonzero(peaks)
         order = np.argsort(-q[rows, cols], kind="stable")
         chosen: list[tuple[float, float]] = []
+        def far_enough(r: float, c: float) -> bool:
+            return all((r - r2) ** 2 + (c - c2) ** 2 >= min_dist ** 2 for r2, c2 in chosen)
+
         for i in order:
-            r, c = self._peak_centre(q, int(rows[i]), int(cols[i]))
-            if all((r - r2) ** 2 + (c - c2) ** 2 >= min_dist ** 2 for r2, c2 in chosen):
+            if not far_enough(rows[i], cols[i]):  # cheap test first: most candidates sit on a taken blob
+                continue
+            r, c = self._peak_centre(q, int(rows[i]), int(cols[i]), s)
+            if far_enough(r, c):
                 chosen.append((r, c))
                 if len(chosen) == top_k:
                     break
@@ -147,18 +153,21 @@ class GraspMapCodec:
                                 height=self.jaw_height, score=float(q[ri, ci])))
         return grasps
 
-    @staticmethod
-    def _peak_centre(q: np.ndarray, r: int, c: int) -> tuple[float, float]:
+    def _peak_centre(self, q: np.ndarray, r: int, c: int, scale: float) -> tuple[float, float]:
         """Sub-pixel centre of a peak: the quality-weighted centroid of its blob.
 
         A saturated quality map is flat over a whole grasp region, where the argmax alone could
         land anywhere on it. The blob is the 8-connected set of pixels above PEAK_BLOB_FRACTION of
-        the peak value; separate objects stay separate blobs because the table between them
-        scores low.
+        the peak value, looked for within half the largest grasp around the peak; separate objects
+        stay separate blobs because the table between them scores low.
         """
         from scipy.ndimage import label
 
-        labels, _ = label(q >= q[r, c] * PEAK_BLOB_FRACTION, structure=np.ones((3, 3), dtype=bool))
-        rr, cc = np.nonzero(labels == labels[r, c])
-        weights = q[rr, cc]
-        return float((rr * weights).sum() / weights.sum()), float((cc * weights).sum() / weights.sum())
+        rad = int(math.ceil(self.max_width * scale / 2)) + 1
+        r0, c0 = max(r - rad, 0), max(c - rad, 0)
+        window = q[r0:r + rad + 1, c0:c + rad + 1]
+        labels, _ = label(window >= q[r, c] * PEAK_BLOB_FRACTION, structure=np.ones((3, 3), dtype=bool))
+        rr, cc = np.nonzero(labels == labels[r - r0, c - c0])
+        weights = window[rr, cc]
+        return (r0 + float((rr * weights).sum() / weights.sum()),
+                c0 + float((cc * weights).sum() / weights.sum()))
