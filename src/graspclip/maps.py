@@ -133,6 +133,7 @@ class GraspMapCodec:
         rows, cols = np.nonzero(peaks)
         order = np.argsort(-q[rows, cols], kind="stable")
         chosen: list[tuple[float, float]] = []
+        scores: list[float] = []
         def far_enough(r: float, c: float) -> bool:
             return all((r - r2) ** 2 + (c - c2) ** 2 >= min_dist ** 2 for r2, c2 in chosen)
 
@@ -142,15 +143,16 @@ class GraspMapCodec:
             r, c = self._peak_centre(q, int(rows[i]), int(cols[i]), s)
             if far_enough(r, c):
                 chosen.append((r, c))
+                scores.append(float(q[rows[i], cols[i]]))  # the peak's value ranks it
                 if len(chosen) == top_k:
                     break
         grasps = []
-        for r, c in chosen:
+        for (r, c), score in zip(chosen, scores):
             ri, ci = int(round(r)), int(round(c))
             k = int(np.argmax(angle[:, ri, ci]))
             grasps.append(Grasp(x=(c + 0.5) / s, y=(r + 0.5) / s, theta=self.bin_to_angle(k),
                                 width=float(np.clip(w[ri, ci], 0.0, 1.0)) * self.max_width,
-                                height=self.jaw_height, score=float(q[ri, ci])))
+                                height=self.jaw_height, score=score))
         return grasps
 
     def _peak_centre(self, q: np.ndarray, r: int, c: int, scale: float) -> tuple[float, float]:
