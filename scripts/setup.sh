@@ -39,5 +39,5 @@ if ! command -v nvidia-smi >/dev/null 2>&1 && "$PY" -m pip show triton >/dev/nul
   "$PY" -m pip uninstall -y -q triton
 fi
 
-pip_q -e ".[dev,clip,serve,onnx]"
+pip_q -e ".[dev,clip,serve,onnx,browser]"
 "$VENV/bin/graspclip" --version
