@@ -91,7 +91,8 @@ def test_camera_jitter_stays_small_and_keeps_the_table_centre_in_view():
         optical_axis = -pose.rotation[:, 2]
         tilt = math.degrees(math.acos(-optical_axis[2]))
         assert tilt <= config.camera_tilt_jitter_deg + 1e-9
-        assert np.linalg.norm(pose.position) == pytest.approx(config.camera_height_m, abs=2 * config.camera_pos_jitter_m)
+        distance = np.linalg.norm(pose.position)
+        assert distance == pytest.approx(config.camera_height_m, abs=2 * config.camera_pos_jitter_m)
         # Where the optical axis meets the table: within the position jitter of the table centre.
         hit = pose.position + optical_axis * (-pose.position[2] / optical_axis[2])
         assert np.linalg.norm(hit[:2]) <= 2 * config.camera_pos_jitter_m

@@ -146,7 +146,8 @@ class SceneGenerator:
         data = mujoco.MjData(model)
         body_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, object_prefix(i)) for i in range(len(instances))]
         radii = [float(np.linalg.norm(e)) for e in extents]
-        settled = drop_and_settle(model, data, body_ids, poses, cfg.max_settle_s, cfg.min_settle_s, cfg.settle_speed, radii)
+        settled = drop_and_settle(model, data, body_ids, poses, cfg.max_settle_s, cfg.min_settle_s,
+                                  cfg.settle_speed, radii)
 
         cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
         intrinsics = intrinsics_matrix(float(model.cam_fovy[cam_id]), cfg.image_size, cfg.image_size)

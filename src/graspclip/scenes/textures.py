@@ -16,8 +16,8 @@ TABLE_TEXTURE_PX = 256
 TABLE_TEXTURE_KINDS = ("wood", "checker", "plain", "speckle", "gradient")
 WOOD_HUES = ((0.55, 0.38, 0.22), (0.75, 0.58, 0.40), (0.40, 0.26, 0.16), (0.85, 0.75, 0.60))
 GRAIN_WAVES = 5  # sinusoids summed into the low-frequency warp of the wood grain
-CHECKER_SQUARES = (4, 16)
-SPECKLE_TONE_STD = 0.15  # colour distance of speckle flecks from the base colour  # squares per texture side (the texture spans 1/texrepeat of the table)
+CHECKER_SQUARES = (4, 16)  # half the squares per texture side (the texture spans 1/texrepeat of the table)
+SPECKLE_TONE_STD = 0.15  # colour distance of speckle flecks from the base colour
 
 
 def _random_colour(rng: np.random.Generator, lo: float = 0.1, hi: float = 0.95) -> np.ndarray:
