@@ -52,3 +52,18 @@ def load_image(path: str | os.PathLike) -> np.ndarray:
     if not p.is_file():
         raise GraspclipError(f"{p}: no such image file")
     return decode_image(p.read_bytes(), name=str(p))
+
+
+def save_png_atomic(image: Image.Image | np.ndarray, path: str | os.PathLike) -> Path:
+    """Write a PNG via a temporary file and an atomic rename: a crash never leaves half a file."""
+    p = Path(path)
+    if p.parent and not p.parent.exists():
+        raise GraspclipError(f"{p}: folder {p.parent} does not exist")
+    pil = image if isinstance(image, Image.Image) else Image.fromarray(np.asarray(image))
+    tmp = p.with_name(f".{p.name}.tmp{os.getpid()}")
+    try:
+        pil.save(tmp, format="PNG")
+        os.replace(tmp, p)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return p
