@@ -1,0 +1,94 @@
+"""Top-down planning against a depth image: finger footprints, the palm, the table, and Plan failures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from graspclip.grasp import Grasp
+from graspclip.robot.calibration import Calibration
+from graspclip.robot.gripper import SPEC
+from graspclip.robot.planner import DepthScene, plan_grasp
+from graspclip.robot.transforms import project_to_image
+
+SIZE, F, HEIGHT = 320, 400.0, 0.8  # a straight-down camera 0.8 m above the table, 2 mm per pixel
+
+
+def _calib() -> Calibration:
+    ext = np.eye(4)
+    ext[:3, :3] = np.diag([1.0, -1.0, -1.0])  # image x = robot +x, image y = robot -y
+    ext[2, 3] = HEIGHT
+    return Calibration(fx=F, fy=F, cx=SIZE / 2, cy=SIZE / 2, width=SIZE, height=SIZE, extrinsics=ext, table_z_m=0.0)
+
+
+def _scene(boxes) -> np.ndarray:
+    """Depth image of axis-aligned boxes (x0, x1, y0, y1, height) on a table, seen from above."""
+    cols, rows = np.meshgrid(np.arange(SIZE) + 0.5, np.arange(SIZE) + 0.5)
+    heights = np.zeros((SIZE, SIZE))
+    for x0, x1, y0, y1, h in boxes:
+        # a point at height h seen at pixel (c, r) lies at x = (c - cx) * (H - h) / f
+        x = (cols - SIZE / 2) * (HEIGHT - h) / F
+        y = -(rows - SIZE / 2) * (HEIGHT - h) / F
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        heights = np.where(inside, np.maximum(heights, h), heights)
+    return (HEIGHT - heights).astype(np.float32)
+
+
+def _grasp(calib, centre, yaw, width) -> Grasp:
+    axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    uv, z = project_to_image(np.stack([centre, centre - axis * width / 2, centre + axis * width / 2]), calib)
+    d = uv[2] - uv[1]
+    return Grasp(uv[0, 0], uv[0, 1], math.atan2(-d[1], d[0]), float(np.hypot(*d)), 0.022 * F / z[0])
+
+
+HANDLE = (-0.10, 0.10, -0.01, 0.01, 0.02)  # a 20 mm wide, 20 mm tall bar along x at the origin
+
+
+def test_a_free_grasp_centres_the_pads_on_the_part():
+    calib = _calib()
+    result = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.03), DepthScene(_scene([HANDLE]), calib))
+    assert result.ok, result.reason
+    plan = result.plan
+    assert plan.fingertip_z == pytest.approx(0.0, abs=1e-3)  # a 20 mm bar: the pads reach down to the table
+    assert plan.top_z == pytest.approx(0.02, abs=1e-3)
+    assert np.allclose(plan.pose.position[:2], [0.0, 0.0], atol=2e-3)
+    assert plan.pose.pregrasp_position[2] == pytest.approx(plan.fingertip_z + 0.10)
+
+
+def test_plan_fails_when_a_finger_would_land_on_a_neighbour():
+    calib = _calib()
+    neighbour = (-0.03, 0.03, 0.022, 0.06, 0.06)  # a tall block just beyond one finger's side of the bar
+    depth = DepthScene(_scene([HANDLE, neighbour]), calib)
+    across = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.03), depth)
+    assert not across.ok and "obstacle under a finger" in across.reason
+    # The same bar grasped further along, clear of the block, is fine.
+    clear = plan_grasp(_grasp(calib, np.array([0.07, 0.0, 0.01]), math.pi / 2, 0.03), depth)
+    assert clear.ok, clear.reason
+
+
+def test_a_grasp_narrower_than_the_part_cannot_be_planned():
+    calib = _calib()
+    narrow = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.012),
+                        DepthScene(_scene([HANDLE]), calib))
+    assert not narrow.ok and "pads would not hold it" in narrow.reason
+
+
+def test_palm_clears_a_tall_part_and_limits_the_depth():
+    calib = _calib()
+    tall = (-0.05, 0.05, -0.015, 0.015, 0.15)  # 15 cm tall, 30 mm thick: deeper than the fingers are long
+    plan = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.075]), math.pi / 2, 0.045), DepthScene(_scene([tall]), calib))
+    assert plan.ok, plan.reason
+    # The palm must stay above the top: the fingertips reach at most a finger length below it.
+    assert plan.plan.fingertip_z >= 0.15 - SPEC.finger_length
+
+
+def test_off_image_and_holes_are_plan_failures():
+    calib = _calib()
+    depth = _scene([HANDLE])
+    assert not plan_grasp(Grasp(-5, 10, 0, 10, 5), DepthScene(depth, calib)).ok
+    holes = depth.copy()
+    holes[140:180, 140:180] = np.nan
+    result = plan_grasp(Grasp(160, 160, 0.0, 15, 11), DepthScene(holes, calib))
+    assert not result.ok and "no valid depth" in result.reason
