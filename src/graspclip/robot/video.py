@@ -1,0 +1,66 @@
+"""Short GIFs of simulated trials: the observation with the predicted grasp, then the execution."""
+
+from __future__ import annotations
+
+import io
+import os
+
+from PIL import Image, ImageDraw
+
+from .controller import FRAME_PERIOD_S
+
+OBSERVATION_HOLD_FRAMES = 8  # the first frame (observation + predicted grasp) stays up ~0.8 s
+RESULT_HOLD_FRAMES = 5
+BANNER_PX = 14
+
+
+class TrialRecorder:
+    """An ``on_frame`` callback for :meth:`TrialRunner.run` that collects frames of each trial."""
+
+    def __init__(self, generator) -> None:
+        self.generator = generator
+        self.frames: list[Image.Image] = []
+        self._caption = ""
+
+    def start(self, caption: str) -> None:
+        self._caption = caption
+
+    def __call__(self, world, grasp) -> None:
+        from ..viz import overlay
+
+        rgb, _, _ = self.generator.render(world)
+        image = overlay(rgb, [grasp]) if grasp is not None else Image.fromarray(rgb)
+        image = self._with_banner(image, self._caption)
+        self.frames.extend([image] * (OBSERVATION_HOLD_FRAMES if grasp is not None else 1))
+
+    def finish(self, outcome: str) -> None:
+        """Hold the last frame with the trial's outcome written on it."""
+        if self.frames:
+            last = self._with_banner(self.frames[-1].crop((0, BANNER_PX, *self.frames[-1].size)), outcome)
+            self.frames.extend([last] * RESULT_HOLD_FRAMES)
+
+    @staticmethod
+    def _with_banner(image: Image.Image, text: str) -> Image.Image:
+        out = Image.new("RGB", (image.width, image.height + BANNER_PX), (0, 0, 0))
+        out.paste(image.convert("RGB"), (0, BANNER_PX))
+        ImageDraw.Draw(out).text((3, 1), text[: image.width // 6], fill=(255, 255, 255))
+        return out
+
+
+def save_gif(frames: list[Image.Image], path: str | os.PathLike) -> None:
+    """Write ``frames`` as a looping GIF at the simulation's frame rate (atomically)."""
+    from ..data.format import write_bytes_atomic
+
+    if not frames:
+        raise ValueError("no frames to write")
+    buf = io.BytesIO()
+    palette = [f.convert("P", palette=Image.ADAPTIVE, colors=128) for f in frames]
+    palette[0].save(buf, format="GIF", save_all=True, append_images=palette[1:], loop=0,
+                    duration=int(round(FRAME_PERIOD_S * 1000)), optimize=False)
+    write_bytes_atomic(path, buf.getvalue())
+
+
+def frame_count(path: str | os.PathLike) -> int:
+    with Image.open(path) as im:
+        return int(getattr(im, "n_frames", 1))
+
