@@ -36,6 +36,7 @@ def test_counts_are_cumulative_and_ordered_like_table_ii(tmp_path):
     md = paths["md"].read_text()
     assert "| n1 | 4/5 | 3/5 | 3/5 | 60.00 % |" in md and "95 % (19/19/19 of 20)" in md
     assert len(paths["trials"].read_text().splitlines()) == 6
+    assert all(p.stat().st_mode & 0o777 == 0o644 for p in paths.values())  # readable, not the temp file's 0600
     assert "seed 7" in format_markdown(rows, "oracle", 7)
 
 

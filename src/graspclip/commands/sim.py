@@ -53,9 +53,9 @@ def _check_grasps(args) -> int:
     import io
     from pathlib import Path
 
-    from ..data.format import write_bytes_atomic
     from ..objects import library
     from ..robot.labels import GraspLabelChecker
+    from ..robot.files import write_public
 
     out = Path(args.out)
     ids = _instances(args.instances) or [inst.instance_id for inst in library()]
@@ -75,7 +75,7 @@ def _check_grasps(args) -> int:
                   "".join(f"\n  flagged #{c.index} ({c.part}): {c.reason}" for c in bad), flush=True)
     finally:
         checker.close()
-    write_bytes_atomic(out / CHECKS_CSV, buf.getvalue().encode("utf-8"))
+    write_public(out / CHECKS_CSV, buf.getvalue().encode("utf-8"))
     print(f"{flagged} of {total} grasps flagged in {len(ids)} instances; wrote {out / CHECKS_CSV}")
     return 0
 

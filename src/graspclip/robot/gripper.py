@@ -35,13 +35,13 @@ CLOSE_SPEED_M_S = 0.1  # finger closing speed before contact (2F-85: 20-150 mm/s
 # Joint damping that gives that speed under the full force: F = d * v. At rest (squeezing)
 # damping costs nothing, so the object feels the whole force.
 FINGER_DAMPING = GRIP_FORCE_N / CLOSE_SPEED_M_S
-FINGER_KP = 40000.0  # N/m: stiff enough that 3 mm of overdrive already saturates the force cap
-CLOSE_OVERDRIVE_M = 0.02  # the "closed" command lies this far beyond touching fingers
+FINGER_KP = 40000.0  # N/m: with the overdrive below the force cap is reached whatever the object's width
+CLOSE_OVERDRIVE_M = 0.02  # the "closed" command lies this far beyond touching fingers (10 mm per finger)
 FINGER_MASS_KG = 0.08
 FINGER_LIMIT_SOLREF = "0.004 1"  # a hard stop at "closed": MuJoCo's default limit lets the full force push past it
 PAD_FRICTION = 1.2  # silicone-like pads; MuJoCo takes the larger of two geoms' frictions
 PAD_CONDIM = 4  # sliding and torsional friction: a pinched handle resists twisting
-PAD_TORSIONAL_FRICTION = 0.03
+PAD_TORSIONAL_FRICTION = 0.03  # m; a soft pad's contact patch resists twist (a pan held by its handle)
 PAD_SOLREF = "0.004 1"  # pads a little stiffer than the objects (objects.mjcf: 0.01)
 # Collision bits: the hand collides with the table and the objects (contype/conaffinity 1) but
 # not with itself (finger vs finger, finger vs palm).
@@ -99,16 +99,16 @@ def _finger(side: str, sign: float) -> str:
     common = f'contype="{HAND_CONTYPE}" conaffinity="{HAND_CONAFFINITY}"'
     return f"""
         <body name="{PREFIX}/{side}" gravcomp="1">
-      <joint name="{PREFIX}/{side}/slide" type="slide" axis="{sign:g} 0 0" range="0 {STROKE_M / 2:.6g}"
-             limited="true" solreflimit="{FINGER_LIMIT_SOLREF}" damping="{FINGER_DAMPING:.6g}" armature="0.01"/>
-      <geom name="{PREFIX}/{side}/pad" type="box" size="{t / 2:.6g} {w / 2:.6g} {PAD_LENGTH_M / 2:.6g}"
-            pos="{cx:.6g} 0 {-PAD_LENGTH_M / 2:.6g}" mass="{FINGER_MASS_KG / 2:.6g}" rgba="0.15 0.15 0.15 1"
-            friction="{PAD_FRICTION:g} {PAD_TORSIONAL_FRICTION:g} 0.0001" condim="{PAD_CONDIM}"
-            solref="{PAD_SOLREF}" {common}/>
-      <geom name="{PREFIX}/{side}/link" type="box" size="{t / 2:.6g} {w / 2:.6g} {link_len / 2:.6g}"
-            pos="{cx:.6g} 0 {-(PAD_LENGTH_M + link_len / 2):.6g}" mass="{FINGER_MASS_KG / 2:.6g}"
-            rgba="0.6 0.6 0.62 1" {common}/>
-    </body>"""
+          <joint name="{PREFIX}/{side}/slide" type="slide" axis="{sign:g} 0 0" range="0 {STROKE_M / 2:.6g}"
+                 limited="true" solreflimit="{FINGER_LIMIT_SOLREF}" damping="{FINGER_DAMPING:.6g}" armature="0.01"/>
+          <geom name="{PREFIX}/{side}/pad" type="box" size="{t / 2:.6g} {w / 2:.6g} {PAD_LENGTH_M / 2:.6g}"
+                pos="{cx:.6g} 0 {-PAD_LENGTH_M / 2:.6g}" mass="{FINGER_MASS_KG / 2:.6g}" rgba="0.15 0.15 0.15 1"
+                friction="{PAD_FRICTION:g} {PAD_TORSIONAL_FRICTION:g} 0.0001" condim="{PAD_CONDIM}"
+                solref="{PAD_SOLREF}" {common}/>
+          <geom name="{PREFIX}/{side}/link" type="box" size="{t / 2:.6g} {w / 2:.6g} {link_len / 2:.6g}"
+                pos="{cx:.6g} 0 {-(PAD_LENGTH_M + link_len / 2):.6g}" mass="{FINGER_MASS_KG / 2:.6g}"
+                rgba="0.6 0.6 0.62 1" {common}/>
+        </body>"""
 
 
 def gripper_attachment() -> Attachment:

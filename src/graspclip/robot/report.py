@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ..metrics import success_rate
+from .files import write_public
 from .trial import SETTINGS, TrialResult
 
 CSV_COLUMNS = ("setting", "trials", "perc", "plan", "act", "success")
@@ -73,12 +74,11 @@ def format_csv(rows: Sequence[SettingSummary]) -> str:
 def write_report(out_dir: str | os.PathLike, results: Sequence[TrialResult], predictor: str, seed: int,
                  notes: Sequence[str] = ()) -> dict[str, Path]:
     """``sim.md``, ``sim.csv`` and per-trial ``sim_trials.jsonl`` in ``out_dir`` (each written atomically)."""
-    from ..data.format import write_bytes_atomic
-
     out = Path(out_dir)
     rows = summarize(results)
     paths = {"md": out / REPORT_MD, "csv": out / REPORT_CSV, "trials": out / TRIALS_JSONL}
-    write_bytes_atomic(paths["md"], format_markdown(rows, predictor, seed, notes).encode("utf-8"))
-    write_bytes_atomic(paths["csv"], format_csv(rows).encode("utf-8"))
-    write_bytes_atomic(paths["trials"], "".join(json.dumps(r.to_dict()) + "\n" for r in results).encode("utf-8"))
+    write_public(paths["md"], format_markdown(rows, predictor, seed, notes).encode("utf-8"))
+    write_public(paths["csv"], format_csv(rows).encode("utf-8"))
+    write_public(paths["trials"], "".join(json.dumps(r.to_dict()) + "\n" for r in results).encode("utf-8"))
     return paths
+

@@ -8,10 +8,13 @@ import os
 from PIL import Image, ImageDraw
 
 from .controller import FRAME_PERIOD_S
+from .files import write_public
 
 OBSERVATION_HOLD_FRAMES = 8  # the first frame (observation + predicted grasp) stays up ~0.8 s
 RESULT_HOLD_FRAMES = 5
 BANNER_PX = 14
+MAX_SIDE_PX = 240  # larger camera images are shrunk: a GIF of a few trials stays a few MB
+GIF_COLOURS = 96
 
 
 class TrialRecorder:
@@ -30,6 +33,9 @@ class TrialRecorder:
 
         rgb, _, _ = self.generator.render(world)
         image = overlay(rgb, [grasp]) if grasp is not None else Image.fromarray(rgb)
+        if max(image.size) > MAX_SIDE_PX:
+            scale = MAX_SIDE_PX / max(image.size)
+            image = image.resize((round(image.width * scale), round(image.height * scale)), Image.BILINEAR)
         image = self._with_banner(image, self._caption)
         self.frames.extend([image] * (OBSERVATION_HOLD_FRAMES if grasp is not None else 1))
 
@@ -49,15 +55,13 @@ class TrialRecorder:
 
 def save_gif(frames: list[Image.Image], path: str | os.PathLike) -> None:
     """Write ``frames`` as a looping GIF at the simulation's frame rate (atomically)."""
-    from ..data.format import write_bytes_atomic
-
     if not frames:
         raise ValueError("no frames to write")
     buf = io.BytesIO()
-    palette = [f.convert("P", palette=Image.ADAPTIVE, colors=128) for f in frames]
+    palette = [f.convert("P", palette=Image.ADAPTIVE, colors=GIF_COLOURS) for f in frames]
     palette[0].save(buf, format="GIF", save_all=True, append_images=palette[1:], loop=0,
                     duration=int(round(FRAME_PERIOD_S * 1000)), optimize=False)
-    write_bytes_atomic(path, buf.getvalue())
+    write_public(path, buf.getvalue())
 
 
 def frame_count(path: str | os.PathLike) -> int:
