@@ -1,6 +1,9 @@
-"""graspclip.models: frozen encoders (offline, clip-rn50, random) behind one interface."""
+"""graspclip.models: frozen encoders, Task-Oriented Fusion (COG, FAG), decoder, and ``GraspCLIP``."""
 
+from .config import PRESETS, ModelConfig
 from .encoders import FrozenEncoder, create_encoder, list_encoders, register_encoder
 from .features import TextFeatures, VisualFeatures
+from .graspclip import GraspCLIP, ImageEncoding
 
-__all__ = ["FrozenEncoder", "create_encoder", "list_encoders", "register_encoder", "TextFeatures", "VisualFeatures"]
+__all__ = ["GraspCLIP", "ImageEncoding", "ModelConfig", "PRESETS", "FrozenEncoder", "create_encoder",
+           "list_encoders", "register_encoder", "TextFeatures", "VisualFeatures"]

@@ -69,9 +69,10 @@ def load_clip_rn50(weights: str | None = None) -> nn.Module:
         warnings.warn("clip-rn50 encoder with random weights (no CLIP weights given)", stacklevel=3)
         return open_clip.create_model(ARCH, pretrained=None).eval()
     if _is_path(weights):
+        state = _load_state_dict(Path(weights))  # before building the model: a bad file fails fast
         model = open_clip.create_model(ARCH_PRETRAINED, pretrained=None)
         try:
-            model.load_state_dict(_load_state_dict(Path(weights)))
+            model.load_state_dict(state)
         except RuntimeError as exc:
             raise GraspclipError(f"{weights} does not hold CLIP RN50 weights: {exc}") from exc
         return model.eval()

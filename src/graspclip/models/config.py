@@ -1,0 +1,128 @@
+"""ModelConfig: everything needed to rebuild a GraspCLIP network, saved as config.json.
+
+Presets are data (``PRESETS``): ``from_preset(name, **overrides)``.
+
+* ``paper``: the paper's sizes for a 320-px input. With ``encoder="clip-rn50"``: v_high 10x10x1024
+  (after the trainable 2048 -> 1024 projection), v_mid 20x20x1024, v_low 80x80x256, v_cog
+  40x40x256, v_fag 160x160x64, v_pred 320x320x16. The paper's v_pred is "640x640" for a 640
+  input; for a 320 input we keep it at the input resolution (the decoder upsamples x2 once).
+* ``cpu``: for CPU inference: 224-px input, narrower channels, maps at half the input
+  resolution (112x112), and codec lengths scaled by 224/320 so a grasp keeps its size in the
+  original image of the dataset's 320-px scenes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+from ..errors import GraspclipError
+from ..maps import DEFAULT_JAW_HEIGHT_PX, MAX_WIDTH_PX, PEAK_MIN_DISTANCE_PX, GraspMapCodec
+from .fusion import normalise_fusion
+
+DEFAULT_PRESET = "cpu"
+STRIDE_HIGH = 32  # coarsest visual map; the input side must be a multiple of it
+STRIDE_FAG = 2  # v_fag's stride (the paper: 160 x 160 for a 320 input)
+_CPU_SCALE = 224 / 320  # the cpu preset's input size relative to the dataset's 320-px scenes
+
+PRESETS: dict[str, dict] = {
+    "paper": dict(input_size=320, map_size=320, high_dim=1024, stage_dims=(256, 64), num_heads=8, ffn_ratio=4,
+                  decoder_dims=(32, 16, 16), decoder_upsample=(2, 1, 1), codec=GraspMapCodec().to_dict()),
+    "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 32), num_heads=4, ffn_ratio=2,
+                decoder_dims=(16, 16, 16), decoder_upsample=(1, 1, 1),
+                codec=GraspMapCodec(max_width=MAX_WIDTH_PX * _CPU_SCALE, jaw_height=DEFAULT_JAW_HEIGHT_PX * _CPU_SCALE,
+                                    peak_min_distance=PEAK_MIN_DISTANCE_PX * _CPU_SCALE,
+                                    quality_sigma=1.0, width_sigma=0.5).to_dict()),
+}
+_CPU = PRESETS[DEFAULT_PRESET]
+_TUPLE_FIELDS = ("fusion", "stage_dims", "decoder_dims", "decoder_upsample")
+
+
+@dataclass
+class ModelConfig:
+    encoder: str = "offline"
+    encoder_options: dict = field(default_factory=dict)  # e.g. {"weights": "openai"} for clip-rn50
+    preset: str = DEFAULT_PRESET
+    fusion: tuple[str, ...] = ("cog", "fag")
+    input_size: int = _CPU["input_size"]  # square letterboxed input, pixels
+    map_size: int = _CPU["map_size"]  # square output maps, pixels
+    high_dim: int = _CPU["high_dim"]  # v_high channels after the trainable projection
+    stage_dims: tuple[int, int] = _CPU["stage_dims"]  # v_cog, v_fag channels
+    num_heads: int = _CPU["num_heads"]
+    ffn_ratio: int = _CPU["ffn_ratio"]
+    decoder_dims: tuple[int, ...] = _CPU["decoder_dims"]  # the last is v_pred's channels
+    decoder_upsample: tuple[int, ...] = _CPU["decoder_upsample"]
+    codec: dict = field(default_factory=lambda: dict(_CPU["codec"]))
+    beta: float = 1.0  # weight of the location (quality) loss
+    gamma: float = 1.0  # weight of the orientation loss
+    angle_pos_weight: float = 10.0  # positive-bin weight in the orientation BCE (see grasp_loss)
+
+    def __post_init__(self) -> None:
+        for name in _TUPLE_FIELDS:
+            setattr(self, name, tuple(getattr(self, name)))
+        self.validate()
+
+    @classmethod
+    def from_preset(cls, name: str = DEFAULT_PRESET, **overrides) -> "ModelConfig":
+        if name not in PRESETS:
+            raise GraspclipError(f"unknown preset {name!r}; choose one of {', '.join(sorted(PRESETS))}")
+        values = {**PRESETS[name], "preset": name, **overrides}
+        values["codec"] = dict(values["codec"])
+        return cls(**values)
+
+    @property
+    def codec_obj(self) -> GraspMapCodec:
+        return GraspMapCodec.from_dict(self.codec)
+
+    def validate(self) -> None:
+        def fail(msg):
+            raise GraspclipError(f"invalid model config: {msg}")
+
+        coarse, fine = normalise_fusion(self.fusion)
+        if self.input_size <= 0 or self.input_size % STRIDE_HIGH:
+            fail(f"input_size must be a positive multiple of {STRIDE_HIGH}, got {self.input_size}")
+        if len(self.decoder_dims) != len(self.decoder_upsample) or not self.decoder_dims:
+            fail("decoder_dims and decoder_upsample must have the same, non-zero length")
+        expected = self.input_size // STRIDE_FAG * math.prod(self.decoder_upsample)
+        if self.map_size != expected:
+            fail(f"map_size {self.map_size} != input_size / {STRIDE_FAG} x prod(decoder_upsample) = {expected}")
+        for kind, dim in ((coarse, self.high_dim), (fine, self.stage_dims[0])):
+            if kind == "fag" and dim % self.num_heads:
+                fail(f"num_heads {self.num_heads} must divide the FAG width {dim}")
+        if min(self.beta, self.gamma, self.angle_pos_weight) < 0:
+            fail("beta, gamma and angle_pos_weight must be >= 0")
+        try:
+            self.codec_obj
+        except (TypeError, ValueError) as exc:
+            fail(f"codec: {exc}")
+
+    # ---- JSON ---------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for name in _TUPLE_FIELDS:
+            d[name] = list(d[name])
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ModelConfig":
+        unknown = set(d) - {f.name for f in fields(cls)}
+        if unknown:
+            raise GraspclipError(f"unknown model config keys: {sorted(unknown)}")
+        try:
+            return cls(**d)
+        except (TypeError, ValueError) as exc:  # wrong value types in a hand-edited config.json
+            raise GraspclipError(f"invalid model config: {exc}") from exc
+
+    @classmethod
+    def from_json(cls, text: str) -> "ModelConfig":
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise GraspclipError(f"model config is not valid JSON: {exc}") from exc
+        if not isinstance(d, dict):
+            raise GraspclipError("model config must be a JSON object")
+        return cls.from_dict(d)

@@ -1,0 +1,98 @@
+"""Decoder: three bottleneck blocks up to v_pred, three 1x1 heads, and the paper's loss.
+
+Block = CLIPort's ConvBlock + IdentityBlock (ResNet bottlenecks: 1x1 -> 3x3 -> 1x1 plus a
+projected, then identity, residual), then a bilinear x``factor`` upsample. The paper gives
+v_fag at stride 2 and v_pred at the input resolution, so its three blocks upsample (2, 1, 1) in
+total x2 (its "640 x 640" v_pred is for a 640-px input); the factors are configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .fusion import group_norm
+
+HEADS = ("quality", "angle", "width")
+# Initial head biases at a plausible background rate (as RetinaNet does), so early training is
+# not spent learning that almost no pixel is a grasp centre and almost no bin is its angle.
+QUALITY_PRIOR = 0.01
+
+
+def _prior_bias(p: float) -> float:
+    return -math.log((1 - p) / p)
+
+
+class Bottleneck(nn.Module):
+    def __init__(self, in_channels: int, out_channels: int):
+        super().__init__()
+        c = out_channels
+        self.body = nn.Sequential(
+            nn.Conv2d(in_channels, c, 1, bias=False), group_norm(c), nn.ReLU(inplace=True),
+            nn.Conv2d(c, c, 3, padding=1, bias=False), group_norm(c), nn.ReLU(inplace=True),
+            nn.Conv2d(c, c, 1, bias=False), group_norm(c))
+        self.shortcut = nn.Identity() if in_channels == out_channels else nn.Sequential(
+            nn.Conv2d(in_channels, c, 1, bias=False), group_norm(c))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.relu(self.body(x) + self.shortcut(x))
+
+
+class DecoderBlock(nn.Sequential):
+    def __init__(self, in_channels: int, out_channels: int, factor: int):
+        layers = [Bottleneck(in_channels, out_channels), Bottleneck(out_channels, out_channels)]
+        if factor > 1:
+            layers.append(nn.Upsample(scale_factor=factor, mode="bilinear", align_corners=False))
+        super().__init__(*layers)
+
+
+class GraspDecoder(nn.Module):
+    """v_fag -> v_pred -> logits ``quality`` (B,1,h,w), ``angle`` (B,num_bins,h,w), ``width`` (B,1,h,w)."""
+
+    def __init__(self, in_channels: int, dims: Sequence[int], upsample: Sequence[int], num_bins: int):
+        super().__init__()
+        chans = [in_channels, *dims]
+        self.body = nn.Sequential(*[DecoderBlock(a, b, f) for a, b, f in zip(chans, chans[1:], upsample)])
+        self.quality = nn.Conv2d(dims[-1], 1, 1)
+        self.angle = nn.Conv2d(dims[-1], num_bins, 1)
+        self.width = nn.Conv2d(dims[-1], 1, 1)
+        nn.init.constant_(self.quality.bias, _prior_bias(QUALITY_PRIOR))
+        nn.init.constant_(self.angle.bias, _prior_bias(1.0 / num_bins))
+
+    def forward(self, v_fag: torch.Tensor) -> dict[str, torch.Tensor]:
+        v_pred = self.body(v_fag)
+        return {"quality": self.quality(v_pred), "angle": self.angle(v_pred), "width": self.width(v_pred)}
+
+
+def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
+               angle_pos_weight: float) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """beta * BCE(quality) + gamma * BCE(angle) + BCE(width), all on logits.
+
+    Quality: BCE over every pixel, as the paper states.
+
+    Angle and width: BCE averaged over the grasp pixels only (quality target > 0); the angle
+    BCE covers all bins there, its positive bins weighted by ``angle_pos_weight``. Why: both maps
+    are only ever read at a quality peak (the codec's decode), and elsewhere their targets are
+    zeros that mean "no grasp", not "angle none" or "width 0". Averaged over every pixel, those
+    zeros outweigh the few grasp pixels by ~50:1 and teach the heads to answer 0 at the grasps
+    too: in a measured overfitting run the decoded widths stayed at 1-2 px for a 23-px target
+    for 100+ steps. Weighting each grasp pixel's right angle bin by about ten makes it count
+    against its 119 wrong ones (ten learned fastest of 1, 10 and 119 on that run).
+    """
+    q_logit, q_target = outputs["quality"], targets["quality"]
+    loc = F.binary_cross_entropy_with_logits(q_logit, q_target)
+    # Gather the grasp pixels first (rows of num_bins): BCE over the few of them, not the whole map.
+    grasp = q_target[:, 0] > 0  # (B, h, w)
+    count = grasp.sum().clamp(min=1)  # a batch without grasps: angle and width cost 0 (not NaN)
+    at_grasps = lambda t: t.permute(0, 2, 3, 1)[grasp]  # (N, C)
+    pos_weight = torch.tensor(angle_pos_weight, dtype=q_logit.dtype, device=q_logit.device)
+    ori = F.binary_cross_entropy_with_logits(at_grasps(outputs["angle"]), at_grasps(targets["angle"]),
+                                             pos_weight=pos_weight, reduction="none").mean(dim=1).sum() / count
+    width = F.binary_cross_entropy_with_logits(at_grasps(outputs["width"]), at_grasps(targets["width"]),
+                                               reduction="sum") / count
+    total = beta * loc + gamma * ori + width
+    return total, {"quality": loc.detach(), "angle": ori.detach(), "width": width.detach()}

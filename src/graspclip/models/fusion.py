@@ -1,0 +1,157 @@
+"""Task-Oriented Fusion (TOF): the paper's COG and FAG blocks, composed into two up-sampling stages.
+
+Both of the paper's blocks have the same shape: a *grounding* step at the current resolution
+(COG: Hadamard product with the projected sentence; FAG: gated self-attention, cross-attention
+to the words, FFN), then an *up-fusion* with the next finer visual map (upsample x2, concatenate,
+conv, transposed conv x2). So a stage = grounding + up-fusion, and the ablations are choices of
+grounding per stage, not separate networks:
+
+    coarse stage: v_high (/32) + v_mid (/16) -> v_cog (/8)
+    fine stage:   v_cog  (/8)  + v_low (/4)  -> v_fag (/2)
+
+    fusion=("cog", "fag")  GraspCLIP (default)     ("cog", "cog")  COG-only (two COG stages)
+    fusion=("fag",)        FAG-only: the coarse stage has no language ("none"), FAG at the fine one
+    fusion=("fag", "cog")  reversed: FAG on v_high, COG on v_cog
+
+Every configuration gives v_fag of the same shape.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..errors import GraspclipError
+from .features import TextFeatures, VisualFeatures
+
+GROUNDING_KINDS = ("cog", "fag", "none")
+NORM_GROUPS = 8  # GroupNorm, not BatchNorm: the paper trains with batch size 1
+GATE_INIT = 0.0  # the paper's alpha: attention branches start switched off
+
+
+def group_norm(channels: int) -> nn.GroupNorm:
+    return nn.GroupNorm(math.gcd(NORM_GROUPS, channels), channels)
+
+
+def normalise_fusion(kinds: Sequence[str]) -> tuple[str, str]:
+    """(coarse, fine) grounding kinds; a single kind is the fine stage after a language-free coarse one."""
+    kinds = tuple(kinds)
+    if len(kinds) == 1:
+        kinds = ("none",) + kinds
+    if len(kinds) != 2 or any(k not in GROUNDING_KINDS for k in kinds):
+        raise GraspclipError(f"fusion must be one or two of {GROUNDING_KINDS}, e.g. ('cog', 'fag'); got {kinds}")
+    return kinds
+
+
+class SentenceGate(nn.Module):
+    """COG grounding: every location of ``x`` times Linear(sentence) (Hadamard product)."""
+
+    def __init__(self, channels: int, sentence_dim: int):
+        super().__init__()
+        self.proj = nn.Linear(sentence_dim, channels)
+
+    def forward(self, x: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+        return x * self.proj(text.sentence)[:, :, None, None]
+
+
+class AffordanceAttention(nn.Module):
+    """FAG grounding on the flattened map: self-attention, cross-attention to the projected
+    words, FFN; each residual branch scaled by its own learnable alpha, initialised to 0, so the
+    block starts as the identity and the model first learns from COG alone (the paper's
+    remedy for unstable early attention training). Pre-norm keeps the identity path untouched.
+    """
+
+    def __init__(self, channels: int, token_dim: int, num_heads: int, ffn_ratio: int):
+        super().__init__()
+        self.word_proj = nn.Linear(token_dim, channels)  # l_word -> l~_word (T x C)
+        self.norm_sa = nn.LayerNorm(channels)
+        self.self_attn = nn.MultiheadAttention(channels, num_heads, batch_first=True)
+        self.norm_ca = nn.LayerNorm(channels)
+        self.cross_attn = nn.MultiheadAttention(channels, num_heads, batch_first=True)
+        self.norm_ffn = nn.LayerNorm(channels)
+        self.ffn = nn.Sequential(nn.Linear(channels, ffn_ratio * channels), nn.GELU(),
+                                 nn.Linear(ffn_ratio * channels, channels))
+        self.alpha_sa = nn.Parameter(torch.tensor(GATE_INIT))
+        self.alpha_ca = nn.Parameter(torch.tensor(GATE_INIT))
+        self.alpha_ffn = nn.Parameter(torch.tensor(GATE_INIT))
+
+    def forward(self, x: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+        b, c, h, w = x.shape
+        z = x.flatten(2).transpose(1, 2)  # (B, HW, C)
+        q = self.norm_sa(z)
+        z = z + self.alpha_sa * self.self_attn(q, q, q, need_weights=False)[0]
+        words = self.word_proj(text.tokens)
+        q = self.norm_ca(z)  # queries from the self-attended map, keys and values from the words
+        z = z + self.alpha_ca * self.cross_attn(q, words, words, key_padding_mask=~text.mask, need_weights=False)[0]
+        z = z + self.alpha_ffn * self.ffn(self.norm_ffn(z))
+        return z.transpose(1, 2).reshape(b, c, h, w)
+
+
+class NoGrounding(nn.Module):
+    """The language-free coarse stage of FAG-only."""
+
+    def forward(self, x: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+        return x
+
+
+class UpFuse(nn.Module):
+    """Upsample ``x`` to ``skip``'s size, concatenate, 3x3 conv, then a x2 transposed conv."""
+
+    def __init__(self, in_channels: int, skip_channels: int, out_channels: int):
+        super().__init__()
+        self.conv = nn.Sequential(nn.Conv2d(in_channels + skip_channels, out_channels, 3, padding=1, bias=False),
+                                  group_norm(out_channels), nn.ReLU(inplace=True))
+        # kernel 4, stride 2, padding 1: exactly x2, and every output pixel sees two input taps
+        # per axis (kernel 2 would tile the map into independent 2x2 blocks).
+        self.up = nn.Sequential(nn.ConvTranspose2d(out_channels, out_channels, 4, stride=2, padding=1, bias=False),
+                                group_norm(out_channels), nn.ReLU(inplace=True))
+
+    def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+        return self.up(self.conv(torch.cat([x, skip], dim=1)))
+
+
+class FusionStage(nn.Module):
+    def __init__(self, grounding: nn.Module, up: UpFuse):
+        super().__init__()
+        self.grounding = grounding
+        self.up = up
+
+    def forward(self, x: torch.Tensor, skip: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+        return self.up(self.grounding(x, text), skip)
+
+
+def make_grounding(kind: str, channels: int, sentence_dim: int, token_dim: int, num_heads: int,
+                   ffn_ratio: int) -> nn.Module:
+    if kind == "cog":
+        return SentenceGate(channels, sentence_dim)
+    if kind == "fag":
+        return AffordanceAttention(channels, token_dim, num_heads, ffn_ratio)
+    return NoGrounding()
+
+
+class TaskOrientedFusion(nn.Module):
+    """v_high, v_mid, v_low + language -> v_fag (stride 2). Returns every stage for inspection."""
+
+    def __init__(self, fusion: Sequence[str], visual_channels: tuple[int, int, int], sentence_dim: int,
+                 token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int):
+        super().__init__()
+        low_ch, mid_ch, high_ch = visual_channels
+        coarse, fine = normalise_fusion(fusion)
+        cog_dim, fag_dim = stage_dims
+        # CLIPort's trainable conv at /32 (2048 -> 1024 for CLIP RN50): the paper's v_high.
+        self.project_high = nn.Sequential(nn.Conv2d(high_ch, high_dim, 1, bias=False), group_norm(high_dim),
+                                          nn.ReLU(inplace=True))
+        lang = dict(sentence_dim=sentence_dim, token_dim=token_dim, num_heads=num_heads, ffn_ratio=ffn_ratio)
+        self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
+        self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
+
+    def forward(self, visual: VisualFeatures, text: TextFeatures) -> dict[str, torch.Tensor]:
+        v_high = self.project_high(visual.high)
+        v_cog = self.coarse(v_high, visual.mid, text)
+        v_fag = self.fine(v_cog, visual.low, text)
+        return {"v_high": v_high, "v_cog": v_cog, "v_fag": v_fag}

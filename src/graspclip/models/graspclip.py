@@ -1,0 +1,243 @@
+"""GraspCLIP: frozen encoders -> Task-Oriented Fusion -> decoder, plus images in and grasps out.
+
+    model = GraspCLIP.from_pretrained()                 # the shipped model, if installed
+    grasps = model.predict(rgb, "use the knife to cut")  # [Grasp], original image pixels, best first
+    enc = model.encode_image(rgb)                         # reuse an image for several instructions
+    grasps = model.predict(enc, "hand me the knife")
+
+Training sees only ``forward_features`` (encoder outputs can be cached once, since the encoders
+are frozen) and ``loss``. ``save_pretrained`` writes the trainable weights (safetensors) and
+config.json; the frozen encoder weights come back from their own packages.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..errors import GraspclipError
+from ..grasp import Grasp
+from .config import ModelConfig
+from .decoder import HEADS, GraspDecoder, grasp_loss
+from .encoders import FrozenEncoder, create_encoder
+from .features import TextFeatures, VisualFeatures
+from .fusion import TaskOrientedFusion
+from .instructions import validate_instructions
+from .preprocess import LetterboxTransform, letterbox, to_rgb_uint8
+from .serialization import save_safetensors_atomic, write_text_atomic
+
+CONFIG_NAME = "config.json"
+WEIGHTS_NAME = "model.safetensors"
+TEXT_CACHE_SIZE = 1024  # instructions whose text features are kept (an LRU)
+ENCODER_PREFIX = "encoder."
+
+
+def shipped_model_dir() -> Path:
+    """Where a trained model ships inside the package (``graspclip/assets/model/``)."""
+    return Path(str(resources.files("graspclip"))) / "assets" / "model"
+
+
+@dataclass
+class ImageEncoding:
+    """An image's visual features and letterbox transform: ``predict`` accepts it in place of the
+    image, so a new instruction on the same image costs only text + fusion + decoder."""
+
+    visual: VisualFeatures
+    transform: LetterboxTransform
+
+
+class GraspCLIP(nn.Module):
+    def __init__(self, config: ModelConfig | None = None, encoder: FrozenEncoder | None = None):
+        """``encoder`` lets several models share one loaded encoder (it must match ``config.encoder``)."""
+        super().__init__()
+        self.config = config = config if config is not None else ModelConfig.from_preset()
+        self.codec = config.codec_obj
+        self.encoder = encoder if encoder is not None else create_encoder(config.encoder, **config.encoder_options)
+        self.fusion = TaskOrientedFusion(config.fusion, self.encoder.channels, self.encoder.sentence_dim,
+                                         self.encoder.token_dim, config.high_dim, config.stage_dims,
+                                         config.num_heads, config.ffn_ratio)
+        self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
+                                    self.codec.num_bins)
+        self._text_cache: OrderedDict[str, TextFeatures] = OrderedDict()
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.decoder.parameters()).device
+
+    def trainable_parameters(self) -> list[nn.Parameter]:
+        return [p for m in (self.fusion, self.decoder) for p in m.parameters()]
+
+    def trainable_state_dict(self) -> dict[str, torch.Tensor]:
+        return {k: v for k, v in self.state_dict().items() if not k.startswith(ENCODER_PREFIX)}
+
+    # ---- encoders -------------------------------------------------------------------------
+    def encode_visual(self, images: torch.Tensor) -> VisualFeatures:
+        """``images`` (B, 3, H, W) in [0, 1] -> frozen visual features (no gradient)."""
+        return self.encoder.encode_visual(images.to(self.device))
+
+    def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
+        """Frozen text features, each instruction encoded once and kept in an LRU cache.
+
+        Tokens are padded to the batch's longest instruction, not to the encoder's 77: padded
+        positions are masked out of every attention, so trimming them changes nothing but the
+        cost (and keeps a cached instruction ~20 KB instead of CLIP's 77 x 512 floats).
+        """
+        instructions = validate_instructions(instructions)
+        missing = list(dict.fromkeys(t for t in instructions if t not in self._text_cache))
+        if missing:
+            for text, row in zip(missing, self.encoder.encode_text(missing).rows()):
+                self._text_cache[text] = row
+        rows = []
+        for text in instructions:
+            self._text_cache.move_to_end(text)
+            rows.append(self._text_cache[text])
+        while len(self._text_cache) > TEXT_CACHE_SIZE:
+            self._text_cache.popitem(last=False)
+        return TextFeatures.cat(rows).to(self.device)
+
+    def clear_text_cache(self) -> None:
+        self._text_cache.clear()
+
+    # ---- network --------------------------------------------------------------------------
+    def forward_features(self, visual: VisualFeatures, text: TextFeatures) -> dict[str, torch.Tensor]:
+        """Fusion + decoder on (possibly cached) encoder outputs -> logits maps."""
+        if visual.batch_size != text.batch_size:
+            raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
+        return self.decoder(self.fusion(visual, text)["v_fag"])
+
+    def forward(self, images: torch.Tensor, instructions: Sequence[str]) -> dict[str, torch.Tensor]:
+        """``images`` (B, 3, H, W) in [0, 1], one instruction each -> logits ``quality`` (B, 1, h, w),
+        ``angle`` (B, num_bins, h, w), ``width`` (B, 1, h, w)."""
+        return self.forward_features(self.encode_visual(images), self.encode_text(instructions))
+
+    def loss(self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]):
+        """(total, parts): beta * BCE(quality) + gamma * BCE(angle) + BCE(width); see ``grasp_loss``."""
+        for name in HEADS:
+            if outputs[name].shape != targets[name].shape:
+                raise GraspclipError(f"target {name} has shape {tuple(targets[name].shape)}, "
+                                     f"the model outputs {tuple(outputs[name].shape)}")
+        c = self.config
+        return grasp_loss(outputs, targets, c.beta, c.gamma, c.angle_pos_weight)
+
+    def encode_targets(self, grasps: Sequence[Sequence[Grasp]]) -> dict[str, torch.Tensor]:
+        """Batched target maps (through this model's codec) for grasps in *input* pixels."""
+        size = (self.config.input_size, self.config.input_size)
+        maps = [self.codec.encode(g, size, (self.config.map_size, self.config.map_size)) for g in grasps]
+        return {"quality": torch.from_numpy(np.stack([m["quality"] for m in maps]))[:, None].to(self.device),
+                "angle": torch.from_numpy(np.stack([m["angle"] for m in maps])).to(self.device),
+                "width": torch.from_numpy(np.stack([m["width"] for m in maps]))[:, None].to(self.device)}
+
+    # ---- images in, grasps out ------------------------------------------------------------
+    def preprocess(self, image) -> tuple[torch.Tensor, LetterboxTransform]:
+        """An image (numpy / PIL) -> (3, S, S) float tensor in [0, 1] and its letterbox transform."""
+        canvas, transform = letterbox(to_rgb_uint8(image), self.config.input_size)
+        return torch.from_numpy(canvas).permute(2, 0, 1).float().div_(255.0), transform
+
+    @torch.inference_mode()
+    def encode_image(self, image) -> ImageEncoding:
+        tensor, transform = self.preprocess(image)
+        return ImageEncoding(self.encode_visual(tensor[None]), transform)
+
+    def _encode_images(self, images: Sequence) -> list[ImageEncoding]:
+        """ImageEncodings for a mix of images and encodings; the images go through the encoder as one batch."""
+        raw = [i for i, im in enumerate(images) if not isinstance(im, ImageEncoding)]
+        out = list(images)
+        if raw:
+            tensors, transforms = zip(*(self.preprocess(images[i]) for i in raw))
+            visual = self.encode_visual(torch.stack(tensors))
+            for row, (i, transform) in enumerate(zip(raw, transforms)):
+                out[i] = ImageEncoding(visual[row], transform)
+        for enc in out:
+            if enc.transform.input_size != self.config.input_size:
+                raise GraspclipError(f"image encoded at {enc.transform.input_size} px, this model takes "
+                                     f"{self.config.input_size} px; encode it with this model")
+        return out
+
+    @torch.inference_mode()
+    def predict(self, image, instruction: str, top_k: int = 1, return_maps: bool = False):
+        """Grasps for ``instruction`` in ``image`` (or an ``ImageEncoding``), best first, in original
+        image pixels, each with its smoothed quality as ``score``. ``return_maps=True`` also returns
+        the probability maps (in the letterboxed input frame, at map resolution)."""
+        [result] = self.predict_batch([image], [instruction], top_k=top_k, return_maps=return_maps)
+        return result
+
+    @torch.inference_mode()
+    def predict_batch(self, images: Sequence, instructions: Sequence[str], top_k: int = 1,
+                      return_maps: bool = False) -> list:
+        if len(images) != len(instructions):
+            raise GraspclipError(f"{len(images)} images but {len(instructions)} instructions")
+        if top_k < 1:
+            raise GraspclipError(f"top_k must be >= 1, got {top_k}")
+        instructions = validate_instructions(instructions)  # before any image work
+        encodings = self._encode_images(images)
+        visual = VisualFeatures.cat([e.visual.to(self.device) for e in encodings])
+        outputs = self.forward_features(visual, self.encode_text(instructions))
+        quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
+        width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
+        angle = outputs["angle"].cpu().numpy()  # logits: the argmax bin is the same as for probabilities
+        results = []
+        for i, enc in enumerate(encodings):
+            valid = enc.transform.valid_mask(self.config.map_size)
+            q = np.where(valid, quality[i], 0.0)  # never place a grasp on the letterbox padding
+            size = (self.config.input_size, self.config.input_size)
+            grasps = [enc.transform.to_original(g) for g in self.codec.decode(q, angle[i], width[i], size, top_k)]
+            if return_maps:
+                maps = {"quality": q.astype(np.float32), "angle": 1.0 / (1.0 + np.exp(-angle[i])),
+                        "width": width[i], "valid": valid}
+                results.append((grasps, maps))
+            else:
+                results.append(grasps)
+        return results
+
+    # ---- saving and loading ---------------------------------------------------------------
+    def save_pretrained(self, directory) -> Path:
+        """Write ``model.safetensors`` (trainable weights only) and ``config.json`` into ``directory``."""
+        from .. import __version__
+
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        save_safetensors_atomic(self.trainable_state_dict(), directory / WEIGHTS_NAME,
+                                {"format": "pt", "graspclip_version": __version__})
+        write_text_atomic(directory / CONFIG_NAME, self.config.to_json())
+        return directory
+
+    @classmethod
+    def from_pretrained(cls, directory=None, *, encoder: FrozenEncoder | None = None,
+                        encoder_options: dict | None = None) -> "GraspCLIP":
+        """Load a directory written by ``save_pretrained``; no argument: the shipped model.
+
+        ``encoder_options`` override the saved ones (e.g. a local CLIP weights file on this machine).
+        """
+        from safetensors.torch import load_file
+
+        if directory is None:
+            directory = shipped_model_dir()
+            if not (directory / CONFIG_NAME).is_file():
+                raise GraspclipError(f"no shipped model is installed (nothing in {directory}); "
+                                     "pass the directory of a trained model to from_pretrained")
+        directory = Path(directory)
+        for name in (CONFIG_NAME, WEIGHTS_NAME):
+            if not (directory / name).is_file():
+                raise GraspclipError(f"{directory} is not a saved GraspCLIP model: {name} is missing")
+        config = ModelConfig.from_json((directory / CONFIG_NAME).read_text(encoding="utf-8"))
+        if encoder_options:
+            config.encoder_options = {**config.encoder_options, **encoder_options}
+        model = cls(config, encoder=encoder)
+        state = load_file(str(directory / WEIGHTS_NAME))
+        expected = set(model.trainable_state_dict())
+        missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)
+        if missing or unexpected:
+            raise GraspclipError(f"{directory / WEIGHTS_NAME} does not fit its config: missing {missing[:5]}, "
+                                 f"unexpected {unexpected[:5]}")
+        try:
+            model.load_state_dict(state, strict=False)  # strict=False: the encoder is not in the file
+        except RuntimeError as exc:
+            raise GraspclipError(f"{directory / WEIGHTS_NAME} does not fit its config: {exc}") from exc
+        return model.eval()

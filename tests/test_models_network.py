@@ -1,0 +1,234 @@
+"""Fusion, decoder, loss, config and save/load of the GraspCLIP network."""
+
+import json
+
+import pytest
+import torch
+
+from graspclip.errors import GraspclipError
+from graspclip.models import GraspCLIP, ModelConfig, PRESETS, create_encoder
+from graspclip.models import graspclip as graspclip_module
+from graspclip.models.fusion import AffordanceAttention
+from test_models_support import offline_encoder, one_thread
+
+SMALL = dict(input_size=64, map_size=32)  # the cpu architecture on a small input: fast tests
+FUSIONS = [("cog", "fag"), ("cog", "cog"), ("fag",), ("fag", "cog")]
+INSTRUCTIONS = ["pick up the red block", "hand me the blue one"]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _single_threaded():
+    with one_thread():  # see one_thread: shared cores make two torch threads much slower
+        yield
+
+
+@pytest.fixture(scope="module")
+def offline():
+    return offline_encoder()
+
+
+@pytest.fixture(scope="module")
+def features(offline):
+    images = torch.rand(2, 3, 64, 64, generator=torch.Generator().manual_seed(0))
+    return offline.encode_visual(images), offline.encode_text(INSTRUCTIONS)
+
+
+def small_model(offline, **overrides) -> GraspCLIP:
+    torch.manual_seed(0)
+    return GraspCLIP(ModelConfig.from_preset("cpu", **{**SMALL, **overrides}), encoder=offline)
+
+
+# ---- shapes -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("fusion", FUSIONS)
+def test_every_fusion_variant_gives_the_same_shapes(offline, features, fusion):
+    model = small_model(offline, fusion=fusion)
+    out = model.forward_features(*features)
+    assert {k: tuple(v.shape) for k, v in out.items()} == {
+        "quality": (2, 1, 32, 32), "angle": (2, 120, 32, 32), "width": (2, 1, 32, 32)}
+    assert all(torch.isfinite(v).all() for v in out.values())
+
+
+def test_paper_preset_with_clip_rn50_matches_the_papers_sizes():
+    with pytest.warns(UserWarning, match="random weights"):
+        model = GraspCLIP(ModelConfig.from_preset("paper", encoder="clip-rn50"))
+    with torch.no_grad():
+        visual = model.encode_visual(torch.rand(1, 3, 320, 320))
+        text = model.encode_text(["use the knife to cut an apple"])
+        stages = model.fusion(visual, text)
+        v_pred = model.decoder.body(stages["v_fag"])
+        out = model.decoder(stages["v_fag"])
+    size = lambda t: tuple(t.shape[2:]) + (t.shape[1],)  # H x W x C, as the paper writes them
+    assert size(stages["v_high"]) == (10, 10, 1024)
+    assert size(visual.mid) == (20, 20, 1024)
+    assert size(visual.low) == (80, 80, 256)
+    assert size(stages["v_cog"]) == (40, 40, 256)
+    assert size(stages["v_fag"]) == (160, 160, 64)
+    assert size(v_pred) == (320, 320, 16)
+    words = model.encoder.encode_text(["use the knife to cut an apple"])  # l_sen and l_word, zero-padded
+    assert (words.sentence.shape[1], words.tokens.shape[1:]) == (1024, (77, 512))
+    assert torch.allclose(words.tokens[:, :text.tokens.shape[1]], text.tokens)  # the model trims the padding
+    assert out["angle"].shape == (1, 120, 320, 320) and out["quality"].shape == (1, 1, 320, 320)
+
+
+# ---- FAG gating -------------------------------------------------------------------------------
+def test_fag_gates_start_at_zero_and_the_block_is_the_identity(features):
+    _, text = features
+    fag = AffordanceAttention(channels=32, token_dim=384, num_heads=4, ffn_ratio=2)
+    assert [a.item() for a in (fag.alpha_sa, fag.alpha_ca, fag.alpha_ffn)] == [0.0, 0.0, 0.0]
+    x = torch.randn(2, 32, 5, 7)
+    assert torch.equal(fag(x, text), x)
+    with torch.no_grad():
+        fag.alpha_ca.fill_(1.0)
+    y = fag(x, text)
+    assert not torch.allclose(y, x)  # once opened, the words change the map
+    padded = type(text)(text.sentence, text.tokens.clone(), text.mask)
+    padded.tokens[~text.mask] = 1e3  # padding must be invisible to the cross-attention
+    assert torch.allclose(fag(x, padded), y, atol=1e-5)
+
+
+# ---- gradients --------------------------------------------------------------------------------
+def test_gradients_reach_the_trainable_parts_only(offline):
+    model = small_model(offline).train()
+    assert not offline.training  # the parent's train() does not unfreeze the encoder
+    images = torch.rand(2, 3, 64, 64)
+    out = model(images, INSTRUCTIONS)
+    targets = {k: torch.rand_like(v).round() for k, v in out.items()}
+    model.loss(out, targets)[0].backward()
+    assert all(p.grad is None for p in model.encoder.parameters())
+    trainable = dict(model.named_parameters())
+    names = [n for n, p in trainable.items() if p.requires_grad]
+    assert names and all(not n.startswith("encoder.") for n in names)
+    assert len(names) == len(model.trainable_parameters())
+    assert all(trainable[n].grad is not None for n in names)
+    fag = model.fusion.fine.grounding
+    # Gates get a gradient at once; the gated branches only after their gate moved from 0.
+    assert all(float(a.grad.abs()) > 0 for a in (fag.alpha_sa, fag.alpha_ca, fag.alpha_ffn))
+    assert float(fag.self_attn.in_proj_weight.grad.abs().sum()) == 0.0
+    assert float(model.fusion.coarse.grounding.proj.weight.grad.abs().sum()) > 0  # COG learns from step 1
+    assert float(model.decoder.angle.weight.grad.abs().sum()) > 0
+
+
+# ---- loss -------------------------------------------------------------------------------------
+def test_loss_weights_and_angle_mask(offline, features):
+    model = small_model(offline, beta=3.0, gamma=0.5)
+    out = {k: v.detach() for k, v in model.forward_features(*features).items()}
+    targets = {k: torch.zeros_like(v) for k, v in out.items()}
+    targets["quality"][:, :, 10:14, 10:14] = 1.0
+    targets["angle"][:, 7, 10:14, 10:14] = 1.0
+    targets["width"][:, :, 10:14, 10:14] = 0.3
+    total, parts = model.loss(out, targets)
+    assert torch.isclose(total, 3.0 * parts["quality"] + 0.5 * parts["angle"] + parts["width"])
+    # Angle logits away from the grasp pixels are never read at decoding, so they cost nothing.
+    moved = dict(out, angle=out["angle"].clone())
+    moved["angle"][:, :, :5, :5] += 10.0
+    assert torch.equal(model.loss(moved, targets)[1]["angle"], parts["angle"])
+    # ... while the right bin at a grasp pixel lowers it.
+    better = dict(out, angle=out["angle"].clone())
+    better["angle"][:, 7, 10:14, 10:14] += 5.0
+    assert model.loss(better, targets)[1]["angle"] < parts["angle"]
+    with pytest.raises(GraspclipError, match="shape"):
+        model.loss(out, dict(targets, width=targets["width"][:, :, :8]))
+
+
+def test_loss_without_grasps_is_finite(offline, features):
+    model = small_model(offline)
+    out = model.forward_features(*features)
+    total, parts = model.loss(out, {k: torch.zeros_like(v) for k, v in out.items()})
+    assert torch.isfinite(total) and parts["angle"] == 0 and parts["width"] == 0
+    total.backward()  # every head stays in the graph (DDP needs all parameters used)
+    assert model.decoder.angle.weight.grad is not None
+
+
+def test_batch_mismatch_is_refused(offline, features):
+    visual, text = features
+    with pytest.raises(GraspclipError, match="2 images but 1 instructions"):
+        small_model(offline).forward_features(visual, offline.encode_text(["one"]))
+
+
+# ---- text cache -------------------------------------------------------------------------------
+def test_text_features_are_cached_per_instruction(offline, monkeypatch):
+    model = small_model(offline)
+    calls = []
+    original = offline.encode_text
+    monkeypatch.setattr(offline, "encode_text", lambda texts: calls.append(list(texts)) or original(texts))
+    a = model.encode_text(["a mug", "a knife", "a mug"])
+    b = model.encode_text(["a knife"])
+    assert calls == [["a mug", "a knife"]]
+    assert torch.equal(a.sentence[1], b.sentence[0]) and torch.equal(a.sentence[0], a.sentence[2])
+    monkeypatch.setattr(graspclip_module, "TEXT_CACHE_SIZE", 2)
+    model.encode_text(["a spoon"])
+    assert list(model._text_cache) == ["a knife", "a spoon"]  # least recently used went first
+
+
+# ---- config -----------------------------------------------------------------------------------
+def test_config_json_round_trip_and_presets():
+    cfg = ModelConfig.from_preset("paper", encoder="clip-rn50", fusion=("fag",), encoder_options={"weights": "x"})
+    again = ModelConfig.from_json(cfg.to_json())
+    assert again == cfg and again.fusion == ("fag",) and again.preset == "paper"
+    assert ModelConfig() == ModelConfig.from_preset("cpu")
+    assert set(PRESETS) == {"paper", "cpu"}
+    assert json.loads(cfg.to_json())["codec"]["num_bins"] == 120
+
+
+@pytest.mark.parametrize("bad", [dict(map_size=100), dict(input_size=100, map_size=50), dict(fusion=("cog", "x")),
+                                 dict(fusion=()), dict(num_heads=5), dict(beta=-1.0)])
+def test_config_validation(bad):
+    with pytest.raises(GraspclipError, match="config|fusion"):
+        ModelConfig.from_preset("cpu", **bad)
+
+
+def test_config_rejects_unknown_keys_and_bad_json():
+    with pytest.raises(GraspclipError, match="unknown model config keys"):
+        ModelConfig.from_dict({"colour": "red"})
+    with pytest.raises(GraspclipError, match="JSON"):
+        ModelConfig.from_json("{not json")
+    with pytest.raises(GraspclipError, match="unknown preset"):
+        ModelConfig.from_preset("gpu")
+
+
+# ---- save / load ------------------------------------------------------------------------------
+def test_save_and_load_round_trip(offline, features, tmp_path):
+    from safetensors.torch import load_file
+
+    model = small_model(offline, fusion=("fag", "cog"))
+    with torch.no_grad():
+        for p in model.trainable_parameters():
+            p.add_(0.01 * torch.randn_like(p))  # gates away from 0: every weight matters
+    model.save_pretrained(tmp_path / "m")
+    assert sorted(p.name for p in (tmp_path / "m").iterdir()) == ["config.json", "model.safetensors"]
+    stored = load_file(str(tmp_path / "m" / "model.safetensors"))
+    assert stored and not any(k.startswith("encoder.") for k in stored)
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
+    assert loaded.config == model.config and not loaded.training
+    model.eval()  # same mode: eval attention takes PyTorch's fused path, ~1e-6 away from train's
+    with torch.no_grad():
+        a, b = model.forward_features(*features), loaded.forward_features(*features)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_load_rebuilds_the_encoder_from_its_config(tmp_path):
+    """The random-encoder ablation end to end: its seeded encoder comes back identical."""
+    torch.manual_seed(0)
+    model = GraspCLIP(ModelConfig.from_preset("cpu", encoder="random", encoder_options={"seed": 7}, **SMALL))
+    model.save_pretrained(tmp_path)
+    loaded = GraspCLIP.from_pretrained(tmp_path)  # no encoder given: rebuilt from the config
+    model.eval()
+    images = torch.rand(1, 3, 64, 64)
+    with torch.no_grad():
+        out = model(images, ["a mug"])
+        assert out["angle"].shape == (1, 120, 32, 32)
+        assert torch.equal(out["quality"], loaded(images, ["a mug"])["quality"])
+
+
+def test_load_errors(offline, tmp_path, monkeypatch):
+    monkeypatch.setattr(graspclip_module, "shipped_model_dir", lambda: tmp_path / "nothing")
+    with pytest.raises(GraspclipError, match="no shipped model"):
+        GraspCLIP.from_pretrained()
+    with pytest.raises(GraspclipError, match="config.json is missing"):
+        GraspCLIP.from_pretrained(tmp_path)
+    small_model(offline).save_pretrained(tmp_path / "cog_fag")
+    cfg = json.loads((tmp_path / "cog_fag" / "config.json").read_text())
+    cfg["fusion"] = ["cog", "cog"]  # weights no longer fit the architecture
+    (tmp_path / "cog_fag" / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(GraspclipError, match="does not fit"):
+        GraspCLIP.from_pretrained(tmp_path / "cog_fag", encoder=offline)
