@@ -1,14 +1,53 @@
-"""`graspclip serve`: Serve grasp predictions over HTTP with a web page to try them."""
+"""`graspclip serve`: grasp predictions over HTTP, with a web page to try them (docs/serving.md)."""
 
-from ..cli import NotYetImplemented
+from __future__ import annotations
 
 NAME = "serve"
 HELP = "Serve grasp predictions over HTTP with a web page to try them."
 
+DEFAULT_HOST = "127.0.0.1"  # no authentication: not on the network unless the operator says so
+DEFAULT_PORT = 8000
+
 
 def configure(parser) -> None:
-    pass
+    from ..serve.limits import DEFAULT_QUEUE_SIZE, DEFAULT_TIMEOUT_S, default_workers
+
+    parser.add_argument("--model", default=None, help="model directory (default: the shipped model)")
+    parser.add_argument("--host", default=DEFAULT_HOST, help=f"address to listen on (default {DEFAULT_HOST}; "
+                                                             "0.0.0.0 exposes the unauthenticated API)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"default {DEFAULT_PORT}")
+    parser.add_argument("--workers", type=int, default=default_workers(),
+                        help="inference workers, each with its own copy of the model (default: cores / 2)")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
+                        help=f"seconds per request, queueing included, before a 504 (default {DEFAULT_TIMEOUT_S:g})")
+    parser.add_argument("--queue", type=int, default=DEFAULT_QUEUE_SIZE,
+                        help=f"requests that may wait for a worker before a 503 (default {DEFAULT_QUEUE_SIZE})")
 
 
 def run(args) -> int:
-    raise NotYetImplemented("`graspclip serve` is not implemented yet (it arrives with the serving issue (#7)).")
+    from ..errors import GraspclipError
+
+    if args.workers < 1:
+        raise GraspclipError(f"--workers must be >= 1, got {args.workers}")
+    if not args.timeout > 0:
+        raise GraspclipError(f"--timeout must be > 0, got {args.timeout:g}")
+    if args.queue < 1:
+        raise GraspclipError(f"--queue must be >= 1, got {args.queue}")
+    if not 0 < args.port < 65536:
+        raise GraspclipError(f"--port must be in 1..65535, got {args.port}")
+    try:
+        import uvicorn
+    except ImportError:
+        raise GraspclipError("`graspclip serve` needs FastAPI and uvicorn: pip install 'graspclip[serve]'") from None
+    from ..serve.app import create_app
+    from ..serve.inference import configure_threads, load_models
+    from ..serve.limits import ServeLimits
+
+    threads = configure_threads(args.workers)
+    models = load_models(args.model, args.workers)
+    app = create_app(models, ServeLimits(timeout_s=args.timeout, queue_size=args.queue), threads_per_worker=threads)
+    print(f"graspclip serve: {args.workers} worker(s) x {threads} thread(s), model {args.model or '(shipped)'}, "
+          f"http://{args.host}:{args.port}/", flush=True)
+    # One uvicorn process: the workers are threads inside it, so they share the loaded pool.
+    uvicorn.run(app, host=args.host, port=args.port, log_level="info", timeout_graceful_shutdown=5)
+    return 0

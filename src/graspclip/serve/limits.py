@@ -1,0 +1,56 @@
+"""Every limit the grasp service enforces, as named defaults in one frozen dataclass.
+
+The service is meant for a robot cell's local network, but it must survive a careless or
+hostile client: each limit bounds memory, CPU or time per request, and breaking one gives a
+4xx JSON error instead of work. ``ServeLimits`` is passed to ``create_app`` so tests can
+shrink them; ``graspclip serve`` exposes the ones an operator tunes (workers, timeout).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+MIB = 1024 * 1024
+
+# A 1280 x 960 RGB PNG of a cluttered table is ~2-3 MiB, and a 16-bit depth PNG about as much;
+# 16 MiB leaves room for both plus base64's 4/3 in JSON, and bounds what one request can pin.
+MAX_REQUEST_BYTES = 16 * MIB
+# The model letterboxes every image to its input size (224 or 320 px), so a larger side only
+# costs decode time and memory (a 4096 x 4096 RGB image is 48 MiB decoded).
+MAX_IMAGE_SIDE = 4096
+# all-MiniLM and CLIP read at most 77 tokens (~ 300 characters of English); longer text is noise.
+MAX_INSTRUCTION_CHARS = 300
+MAX_TOP_K = 20  # more grasps than this are not distinct peaks on a 320-px scene
+MAX_CALIBRATION_BYTES = 64 * 1024  # a calibration YAML is ~1 KB
+MAX_FORM_FIELDS = 8  # instruction, top_k, heatmap, calibration, and slack for clients' extras
+MAX_FORM_FILES = 3  # image, depth, and a calibration sent as a file
+DEFAULT_TIMEOUT_S = 30.0  # per request, queueing included: a robot would rather retry than wait
+DEFAULT_QUEUE_SIZE = 16  # requests waiting for a worker; beyond this the service answers 503
+# Decoding runs before a request reaches the worker queue; bounding it keeps a burst of large
+# images from decoding at once (4 x a 4096-px RGB image is ~200 MB).
+MAX_CONCURRENT_DECODES = 4
+
+
+def default_workers() -> int:
+    """One worker per two cores (each worker's torch runs on the cores it gets), at least one."""
+    return max(1, (os.cpu_count() or 1) // 2)
+
+
+@dataclass(frozen=True)
+class ServeLimits:
+    max_request_bytes: int = MAX_REQUEST_BYTES
+    max_image_side: int = MAX_IMAGE_SIDE
+    max_instruction_chars: int = MAX_INSTRUCTION_CHARS
+    max_top_k: int = MAX_TOP_K
+    max_calibration_bytes: int = MAX_CALIBRATION_BYTES
+    timeout_s: float = DEFAULT_TIMEOUT_S
+    queue_size: int = DEFAULT_QUEUE_SIZE
+
+    def __post_init__(self) -> None:
+        for name in ("max_request_bytes", "max_image_side", "max_instruction_chars", "max_top_k",
+                     "max_calibration_bytes", "queue_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not self.timeout_s > 0:
+            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")
