@@ -3,4 +3,4 @@
 Handlers import the library lazily so that `graspclip --help` does not load torch.
 """
 
-COMMAND_MODULES = ("data", "train", "eval", "predict", "benchmark", "sim", "serve", "annotate")
+COMMAND_MODULES = ("data", "train", "eval", "predict", "benchmark", "sim", "serve", "annotate", "export")

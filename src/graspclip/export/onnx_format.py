@@ -1,0 +1,62 @@
+"""The ONNX export directory: file names, graph inputs/outputs, and its JSON config.
+
+    DIR/visual.onnx       images (1, 3, S, S) float in [0, 1]          -> low, mid, high
+    DIR/text.onnx         input_ids, attention_mask, token_type_ids (1, T) int64 -> sentence, tokens
+    DIR/fusion.onnx       low, mid, high, sentence, tokens (1, MAX_T, D), mask (1, MAX_T) bool
+                                                                        -> quality, angle, width (logits)
+    DIR/tokenizer.json    the text encoder's tokenizer (Hugging Face ``tokenizers`` format)
+    DIR/graspclip_onnx.json   this format's version, the model config (codec included), opset
+
+The fusion graph takes tokens padded to ``max_tokens``: its traced attention reshapes fix the
+word count, and padded words are masked out of every attention, so padding changes nothing.
+Both sides import this module; it needs only the standard library.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import GraspclipError
+
+FORMAT = "graspclip-onnx"
+FORMAT_VERSION = 1
+CONFIG_NAME = "graspclip_onnx.json"
+VISUAL, TEXT, FUSION = "visual.onnx", "text.onnx", "fusion.onnx"
+TOKENIZER = "tokenizer.json"
+OPSET = 17  # LayerNormalization is a single op from 17 on
+VISUAL_INPUTS, VISUAL_OUTPUTS = ("images",), ("low", "mid", "high")
+TEXT_INPUTS, TEXT_OUTPUTS = ("input_ids", "attention_mask", "token_type_ids"), ("sentence", "tokens")
+FUSION_INPUTS = ("low", "mid", "high", "sentence", "tokens", "mask")
+FUSION_OUTPUTS = ("quality", "angle", "width")
+
+
+def write_config(out_dir: Path, model_config: dict, max_tokens: int, version: str) -> Path:
+    doc = {"format": FORMAT, "format_version": FORMAT_VERSION, "graspclip_version": version, "opset": OPSET,
+           "max_tokens": max_tokens, "files": {"visual": VISUAL, "text": TEXT, "fusion": FUSION,
+                                               "tokenizer": TOKENIZER},
+           "model_config": model_config}
+    path = Path(out_dir) / CONFIG_NAME
+    path.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    return path
+
+
+def read_config(directory: str | Path) -> dict:
+    directory = Path(directory)
+    path = directory / CONFIG_NAME
+    if not path.is_file():
+        raise GraspclipError(f"{directory} is not a graspclip ONNX export: {CONFIG_NAME} is missing "
+                             "(make one with `graspclip export --model M --out DIR`)")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise GraspclipError(f"{path}: not readable JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise GraspclipError(f"{path}: not a {FORMAT} config")
+    if doc.get("format_version") != FORMAT_VERSION:
+        raise GraspclipError(f"{path}: format version {doc.get('format_version')!r}; this graspclip reads "
+                             f"version {FORMAT_VERSION} (re-export the model)")
+    for name in (VISUAL, TEXT, FUSION, TOKENIZER):
+        if not (directory / name).is_file():
+            raise GraspclipError(f"{directory}: {name} is missing; re-export the model")
+    return doc

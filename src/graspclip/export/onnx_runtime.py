@@ -1,0 +1,133 @@
+"""Run an ONNX export with ONNX Runtime: images and instructions in, grasps out, no PyTorch.
+
+    model = OnnxGraspModel.load("export/")
+    grasps = model.predict(rgb, "use the knife to cut the apple", top_k=3)
+
+The pre- and post-processing are graspclip's own (``models.preprocess`` letterbox, the model
+config's ``GraspMapCodec``), so a grasp comes back in the original image's pixels exactly as
+``GraspCLIP.predict`` returns it. ORT sessions and the tokenizer (configured once, then only
+read) are safe to call from several threads.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import GraspclipError
+from ..grasp import Grasp
+from ..maps import GraspMapCodec
+from . import onnx_format as fmt
+
+PREPROCESS = "graspclip.models.preprocess"
+_PRIVATE_PREPROCESS = "graspclip.export._preprocess"
+
+
+def _preprocess():
+    """``graspclip.models.preprocess`` without running ``graspclip.models/__init__`` (which
+    imports torch): the module itself needs only numpy and PIL, so load it from its file."""
+    if PREPROCESS in sys.modules:
+        return sys.modules[PREPROCESS]
+    if _PRIVATE_PREPROCESS in sys.modules:
+        return sys.modules[_PRIVATE_PREPROCESS]
+    path = Path(__file__).resolve().parent.parent / "models" / "preprocess.py"
+    spec = importlib.util.spec_from_file_location(_PRIVATE_PREPROCESS, path)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "graspclip.models"  # its relative imports (..errors, ..grasp) resolve as usual
+    sys.modules[_PRIVATE_PREPROCESS] = module  # dataclasses look their module up while it executes
+    spec.loader.exec_module(module)
+    return module
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+@dataclass
+class OnnxImageEncoding:
+    """Visual features (low, mid, high) and the letterbox transform of one image."""
+
+    visual: tuple[np.ndarray, np.ndarray, np.ndarray]
+    transform: Any  # models.preprocess.LetterboxTransform
+
+
+class OnnxGraspModel:
+    def __init__(self, directory: str | os.PathLike, threads: int | None = None):
+        try:
+            import onnxruntime as ort
+            from tokenizers import Tokenizer
+        except ImportError as exc:
+            raise GraspclipError(f"running an ONNX export needs onnxruntime and tokenizers "
+                                 f"(pip install 'graspclip[onnx]'): {exc}") from None
+        self.directory = Path(directory)
+        doc = fmt.read_config(self.directory)
+        self.config = doc["model_config"]
+        self.input_size = int(self.config["input_size"])
+        self.map_size = int(self.config["map_size"])
+        self.codec = GraspMapCodec.from_dict(self.config["codec"])
+        self.max_tokens = int(doc["max_tokens"])
+        options = ort.SessionOptions()
+        if threads:
+            options.intra_op_num_threads = threads
+            options.inter_op_num_threads = 1
+        self.sessions = {name: ort.InferenceSession(str(self.directory / getattr(fmt, name.upper())), options,
+                                                    providers=["CPUExecutionProvider"])
+                         for name in ("visual", "text", "fusion")}
+        self.tokenizer = Tokenizer.from_file(str(self.directory / fmt.TOKENIZER))
+        self.tokenizer.no_padding()  # one instruction at a time: nothing to pad
+        self.tokenizer.enable_truncation(max_length=self.max_tokens)
+        self._letterbox = _preprocess()
+
+    @classmethod
+    def load(cls, directory: str | os.PathLike, threads: int | None = None) -> "OnnxGraspModel":
+        """``threads``: ORT intra-op threads (None: ONNX Runtime's default, one per core)."""
+        return cls(directory, threads)
+
+    # ---- encoders -------------------------------------------------------------------------------
+    def encode_image(self, image) -> OnnxImageEncoding:
+        pre = self._letterbox
+        canvas, transform = pre.letterbox(pre.to_rgb_uint8(image), self.input_size)
+        x = (canvas.astype(np.float32) / 255.0).transpose(2, 0, 1)[None]
+        low, mid, high = self.sessions["visual"].run(list(fmt.VISUAL_OUTPUTS), {"images": np.ascontiguousarray(x)})
+        return OnnxImageEncoding((low, mid, high), transform)
+
+    def encode_text(self, instruction: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(sentence (1, D), tokens (1, max_tokens, D) zero-padded, mask (1, max_tokens) bool)."""
+        if not isinstance(instruction, str) or not instruction.strip():
+            raise GraspclipError("the instruction is empty; say what to grasp, e.g. 'pick up the mug'")
+        enc = self.tokenizer.encode(instruction)
+        feeds = {"input_ids": enc.ids, "attention_mask": enc.attention_mask, "token_type_ids": enc.type_ids}
+        feeds = {k: np.asarray([v], np.int64) for k, v in feeds.items()}
+        sentence, tokens = self.sessions["text"].run(list(fmt.TEXT_OUTPUTS), feeds)
+        n = tokens.shape[1]
+        padded = np.zeros((1, self.max_tokens, tokens.shape[2]), np.float32)
+        padded[:, :n] = tokens
+        mask = np.zeros((1, self.max_tokens), bool)
+        mask[:, :n] = True
+        return sentence, padded, mask
+
+    # ---- grasps ---------------------------------------------------------------------------------
+    def predict(self, image, instruction: str, top_k: int = 1, return_maps: bool = False):
+        """As ``GraspCLIP.predict``: grasps best first in original pixels (and the maps)."""
+        if top_k < 1:
+            raise GraspclipError(f"top_k must be >= 1, got {top_k}")
+        enc = image if isinstance(image, OnnxImageEncoding) else self.encode_image(image)
+        sentence, tokens, mask = self.encode_text(instruction)
+        low, mid, high = enc.visual
+        quality, angle, width = self.sessions["fusion"].run(list(fmt.FUSION_OUTPUTS), {
+            "low": low, "mid": mid, "high": high, "sentence": sentence, "tokens": tokens, "mask": mask})
+        valid = enc.transform.valid_mask(self.map_size)
+        q = np.where(valid, _sigmoid(quality[0, 0]), 0.0)  # never a grasp on the letterbox padding
+        w = _sigmoid(width[0, 0])
+        size = (self.input_size, self.input_size)
+        grasps: list[Grasp] = [enc.transform.to_original(g) for g in self.codec.decode(q, angle[0], w, size, top_k)]
+        if return_maps:
+            maps = {"quality": q.astype(np.float32), "angle": _sigmoid(angle[0]), "width": w, "valid": valid}
+            return grasps, maps
+        return grasps
