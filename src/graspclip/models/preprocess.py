@@ -117,6 +117,17 @@ class LetterboxTransform:
         rows = (centres >= y0) & (centres < y0 + h)
         return rows[:, None] & cols[None, :]
 
+    def map_to_original(self, values: np.ndarray) -> np.ndarray:
+        """A square (m, m) map over the letterboxed input -> (H, W) over the original image."""
+        from PIL import Image
+
+        m = values.shape[0]
+        k = m / self.input_size
+        x0, y0, w, h = self.region
+        crop = Image.fromarray(np.asarray(values, np.float32)).crop((x0 * k, y0 * k, (x0 + w) * k, (y0 + h) * k))
+        height, width = self.original_size
+        return np.asarray(crop.resize((width, height), Image.BILINEAR), np.float32)
+
 
 def letterbox(rgb: np.ndarray, size: int) -> tuple[np.ndarray, LetterboxTransform]:
     """Resize (H, W, 3) uint8 to fit ``size`` x ``size`` keeping its aspect, centred on grey padding."""
