@@ -96,6 +96,33 @@ def test_the_onnx_path_loads_no_torch(exported):
     assert out.stdout.split() == ["2", "False"]
 
 
+def test_predict_onnx_prints_pytorchs_grasps_without_loading_torch(exported, torch_model):
+    from graspclip.commands.predict import grasps_json
+    from test_serve_support import assert_same_grasps
+
+    image = EXAMPLES / "sink.png"
+    code = ("import sys; from graspclip.cli import main; rc = main(sys.argv[1:]); "
+            "print('torch loaded:', 'torch' in sys.modules, file=sys.stderr); sys.exit(rc)")
+    out = subprocess.run([sys.executable, "-c", code, "predict", "--onnx", str(exported), "--image", str(image),
+                          "--instruction", "hand me the toothbrush", "--top-k", "2", "--json"],
+                         capture_output=True, text=True, check=True)
+    assert "torch loaded: False" in out.stderr
+    expected = grasps_json(torch_model.predict(example_array("sink"), "hand me the toothbrush", top_k=2))
+    assert_same_grasps(json.loads(out.stdout)["grasps"], expected["grasps"], abs_tol=PIXEL_TOL)
+
+
+def test_predict_onnx_draws_the_overlay_and_refuses_two_models(exported, tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "overlay.png"
+    argv = ["predict", "--onnx", str(exported), "--image", str(EXAMPLES / "kitchen.png"),
+            "--instruction", "pick up the mug", "--out", str(out)]
+    assert main(argv) == 0
+    assert Image.open(out).size == (320, 320) and "1. x=" in capsys.readouterr().out
+    assert main(argv + ["--model", str(tiny_model_dir())]) == 1
+    assert "--model or --onnx, not both" in capsys.readouterr().err
+
+
 def test_unexportable_encoders_and_bad_directories_are_named(tmp_path):
     from graspclip.export.onnx_export import export_onnx
 

@@ -16,6 +16,8 @@ def configure(parser) -> None:
     parser.add_argument("--top-k", type=int, default=1, help="number of ranked grasps (default 1)")
     parser.add_argument("--out", default=None, help="write the image with grasps and quality heatmap here (PNG)")
     parser.add_argument("--json", action="store_true", help="print the grasps as JSON on stdout")
+    parser.add_argument("--onnx", default=None, metavar="DIR",
+                        help="run an ONNX export (`graspclip export`) with ONNX Runtime instead of PyTorch")
 
 
 def grasps_json(grasps) -> dict:
@@ -27,12 +29,20 @@ def grasps_json(grasps) -> dict:
 def run(args) -> int:
     from ..errors import GraspclipError
     from ..images import load_image
-    from ..models.graspclip import GraspCLIP
 
     if args.top_k < 1:
         raise GraspclipError(f"--top-k must be >= 1, got {args.top_k}")
+    if args.onnx and args.model:
+        raise GraspclipError("give --model or --onnx, not both")
     image = load_image(args.image)
-    model = GraspCLIP.from_pretrained(args.model)
+    if args.onnx:  # the same encode_image / predict interface, without torch
+        from ..export.onnx_runtime import OnnxGraspModel
+
+        model = OnnxGraspModel.load(args.onnx)
+    else:
+        from ..models.graspclip import GraspCLIP
+
+        model = GraspCLIP.from_pretrained(args.model)
     encoding = model.encode_image(image)
     grasps, maps = model.predict(encoding, args.instruction, top_k=args.top_k, return_maps=True)
     if args.out:

@@ -46,16 +46,7 @@ def load_models(model_dir: str | os.PathLike | None, workers: int) -> list[Any]:
 
 def quality_in_original(transform: Any, quality: np.ndarray) -> np.ndarray:
     """The quality map (letterboxed input frame, map resolution) over the original image."""
-    if hasattr(transform, "map_to_original"):
-        return np.asarray(transform.map_to_original(quality), np.float32)
-    # Older models lack map_to_original: crop the image's region of the map and resize it.
-    from PIL import Image
-
-    s = quality.shape[0] / transform.input_size
-    x0, y0, w, h = (int(round(v * s)) for v in transform.region)
-    crop = np.asarray(quality, np.float32)[y0:y0 + max(h, 1), x0:x0 + max(w, 1)]
-    height, width = transform.original_size
-    return np.asarray(Image.fromarray(crop).resize((width, height), Image.BILINEAR), np.float32)
+    return np.asarray(transform.map_to_original(quality), np.float32)
 
 
 def heatmap_png(quality: np.ndarray) -> bytes:
