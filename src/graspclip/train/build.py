@@ -1,0 +1,63 @@
+"""Building what a run trains from its config: the model, the datasets, saved model directories."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from torch import nn
+from torch.utils.data import Dataset
+
+from ..data.format import write_json_atomic
+from ..errors import GraspclipError
+from ..evaluate import EVAL_SEED
+from .checkpoint import fresh_directory, publish, replace_directory
+from .config import TrainConfig
+
+TRAINING_INFO_FILE = "training.json"  # written beside a saved model: which step, which validation
+
+
+def trainable_parameters(model: nn.Module) -> list[nn.Parameter]:
+    if hasattr(model, "trainable_parameters"):
+        return list(model.trainable_parameters())
+    return [p for p in model.parameters() if p.requires_grad]
+
+
+def build_model(cfg: TrainConfig) -> nn.Module:
+    """GraspCLIP from the config's preset / encoder / fusion, or the ``init`` model to fine-tune."""
+    from ..models import GraspCLIP, ModelConfig
+    from ..models.config import DEFAULT_PRESET
+
+    asked = {k: getattr(cfg, k) for k in ("preset", "encoder", "encoder_options", "fusion")
+             if getattr(cfg, k) is not None}
+    if cfg.init:
+        # Encoder options override the saved ones rather than clash: they name machine-local things
+        # (a CLIP weights file), not a different network.
+        model = GraspCLIP.from_pretrained(cfg.init, encoder_options=asked.pop("encoder_options", None))
+        saved = model.config.to_dict()
+        clash = [f"{k} {v!r} (the model has {saved[k]!r})" for k, v in asked.items()
+                 if (list(v) if isinstance(v, tuple) else v) != saved[k]]
+        if clash:
+            raise GraspclipError(f"--init {cfg.init} was trained with other settings: {', '.join(clash)}; "
+                                 "leave these options out to fine-tune it as it is")
+        return model
+    preset = asked.pop("preset", DEFAULT_PRESET)
+    return GraspCLIP(ModelConfig.from_preset(preset, **asked))
+
+
+def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
+    from ..data.augment import Augment
+    from ..data.dataset import GraspDataset
+
+    train = side == "train"
+    return GraspDataset(cfg.data, cfg.split, side=side, image_size=model.config.input_size,
+                        map_size=model.config.map_size if train else None, codec=model.codec,
+                        templates=cfg.templates if train else "train", seed=cfg.seed if train else EVAL_SEED,
+                        augment=Augment() if (train and cfg.augment) else None)
+
+
+def save_model(model: nn.Module, directory: Path, info: dict) -> None:
+    """``save_pretrained`` into a fresh temporary directory, then swapped into place."""
+    tmp = fresh_directory(directory.with_name(directory.name + ".tmp"))
+    model.save_pretrained(tmp)
+    write_json_atomic(tmp / TRAINING_INFO_FILE, info)
+    replace_directory(publish(tmp), directory)

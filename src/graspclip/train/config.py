@@ -1,0 +1,166 @@
+"""TrainConfig: every choice of a training run, saved as RUN/config.json.
+
+A run directory is resumed when it is trained again, so the config also decides what a resume may
+change. ``RUNTIME_FIELDS`` (how long to train, how often to log, evaluate and checkpoint, workers,
+cache, device) may differ between the interrupted and the resumed invocation: none of them changes
+the sequence of weights. Every other field must match, or the resumed run would silently be a
+different experiment.
+
+Model fields (``preset``, ``encoder``, ``encoder_options``, ``fusion``) default to ``None``: the
+model's own default (the cpu preset, the offline encoder, COG + FAG), or with ``init`` the saved
+model's values; an explicit value that contradicts the ``init`` model is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from ..errors import GraspclipError
+
+PAPER_LR = 1e-4  # the paper: Adam with an initial learning rate of 1e-4 ...
+DEFAULT_WEIGHT_DECAY = 1e-4  # ... "and weight decay" (value not given; 1e-4 is CLIPort's)
+PAPER_BATCH_SIZE = 1
+PAPER_EPOCHS = 500  # used when neither epochs nor steps is given
+DEFAULT_EVAL_EVERY = 500  # steps; 0 = validate only at the end
+DEFAULT_LOG_EVERY = 10
+DEFAULT_CHECKPOINT_EVERY = 200
+TEMPLATE_SETS = ("train", "heldout")
+DEVICES = ("auto", "cpu", "cuda")
+
+RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "eval_every", "eval_samples", "log_every",
+                            "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
+_PATH_FIELDS = ("data", "out", "init", "cache")
+
+
+@dataclass
+class TrainConfig:
+    data: str | None = None  # dataset directory (graspclip data generate --out DIR)
+    split: str = "scene"
+    out: str | None = None  # run directory
+    preset: str | None = None
+    encoder: str | None = None
+    encoder_options: dict | None = None
+    fusion: tuple[str, ...] | None = None
+    init: str | None = None  # a saved model (save_pretrained directory) to fine-tune
+    epochs: int | None = None
+    steps: int | None = None  # optimizer steps in all; overrides epochs
+    batch_size: int = PAPER_BATCH_SIZE  # per process; the global batch is batch_size x world size
+    lr: float = PAPER_LR
+    weight_decay: float = DEFAULT_WEIGHT_DECAY
+    seed: int = 0
+    augment: bool = False
+    templates: str = "train"
+    validation: bool = True  # on the split's test side every eval_every steps and at the end
+    eval_every: int = DEFAULT_EVAL_EVERY
+    eval_samples: int | None = None  # validate on this many evenly spaced test samples (None = all)
+    log_every: int = DEFAULT_LOG_EVERY
+    checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY
+    num_workers: int = 0
+    cache: str | None = None  # feature cache directory (None = ~/.cache/graspclip/features)
+    use_cache: bool = True
+    device: str = "auto"
+    threads: int | None = None  # torch intra-op threads per process (None = torch's default)
+
+    def __post_init__(self) -> None:
+        if self.fusion is not None:
+            self.fusion = tuple(self.fusion)
+
+    # ---- checks ---------------------------------------------------------------------------
+    def validate(self, need_data: bool = True) -> "TrainConfig":
+        """Raise a GraspclipError naming the first bad option; ``need_data=False`` when the caller
+        passes a dataset object instead of a directory."""
+        from ..data.splits import SPLITS
+
+        def fail(msg: str):
+            raise GraspclipError(f"invalid training config: {msg}")
+
+        if need_data and not self.data:
+            fail("no dataset given (--data DIR)")
+        if not self.out:
+            fail("no run directory given (--out RUN)")
+        if self.split not in SPLITS:
+            fail(f"unknown split {self.split!r}; choose one of {', '.join(SPLITS)}")
+        if self.templates not in TEMPLATE_SETS:
+            fail(f"unknown template set {self.templates!r}; choose one of {', '.join(TEMPLATE_SETS)}")
+        if self.device not in DEVICES:
+            fail(f"unknown device {self.device!r}; choose one of {', '.join(DEVICES)}")
+        for name in ("epochs", "steps", "eval_samples", "threads"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, int) or value < 1):
+                fail(f"{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.batch_size, int) or self.batch_size < 1:
+            fail(f"batch_size must be a positive integer, got {self.batch_size!r}")
+        for name in ("eval_every", "log_every", "checkpoint_every", "num_workers"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 0:
+                fail(f"{name} must be an integer >= 0, got {value!r}")
+        if not self.lr > 0:
+            fail(f"lr must be > 0, got {self.lr!r}")
+        if not self.weight_decay >= 0:
+            fail(f"weight_decay must be >= 0, got {self.weight_decay!r}")
+        return self
+
+    def resolved(self) -> "TrainConfig":
+        """A copy with absolute paths, so a resume from another working directory still matches."""
+        values = asdict(self)
+        for name in _PATH_FIELDS:
+            if values[name]:
+                values[name] = os.path.abspath(os.path.expanduser(values[name]))
+        return TrainConfig(**values)
+
+    def total_steps(self, steps_per_epoch: int) -> int:
+        if self.steps is not None:
+            return self.steps
+        return (self.epochs or PAPER_EPOCHS) * steps_per_epoch
+
+    def resume_mismatches(self, saved: "TrainConfig") -> list[str]:
+        """Fields that differ from the interrupted run's and would change its weights."""
+        mine, theirs = self.to_dict(), saved.to_dict()
+        return [f"{k}: run has {theirs[k]!r}, now {mine[k]!r}" for k in mine
+                if k not in RUNTIME_FIELDS and mine[k] != theirs[k]]
+
+    # ---- JSON / YAML ----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if d["fusion"] is not None:
+            d["fusion"] = list(d["fusion"])
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "config") -> "TrainConfig":
+        if not isinstance(d, dict):
+            raise GraspclipError(f"{source} must be a mapping of training options")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise GraspclipError(f"{source}: unknown training options {unknown}; known: {sorted(known)}")
+        try:
+            return cls(**d)
+        except (TypeError, ValueError) as exc:
+            raise GraspclipError(f"{source}: {exc}") from exc
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "TrainConfig":
+        """Read a ``.json``, ``.yaml`` or ``.yml`` config file."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise GraspclipError(f"cannot read config file {path}: {exc.strerror or exc}") from None
+        try:
+            if path.suffix.lower() in (".yaml", ".yml"):
+                import yaml
+
+                d = yaml.safe_load(text)
+            else:
+                d = json.loads(text)
+        except Exception as exc:  # yaml.YAMLError / json.JSONDecodeError, with their line numbers
+            raise GraspclipError(f"config file {path} does not parse: {exc}") from None
+        return cls.from_dict(d or {}, source=str(path))
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
