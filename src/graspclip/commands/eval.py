@@ -1,14 +1,55 @@
-"""`graspclip eval`: Evaluate a model on a dataset split with the grasp success metric."""
+"""`graspclip eval`: Evaluate a model on a dataset split with the grasp success metric.
 
-from ..cli import NotYetImplemented
+    graspclip eval --model RUN/best --data DIR --split scene [--templates heldout] [--json]
+
+Top-1 success (angle within 30 deg, Jaccard > 0.25 with some ground-truth grasp) and J@k, each
+with a 95 % Wilson interval, and per kind / task / category. The test side unless ``--side train``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
 
 NAME = "eval"
 HELP = "Evaluate a model on a dataset split with the grasp success metric."
 
 
-def configure(parser) -> None:
-    pass
+def configure(parser: argparse.ArgumentParser) -> None:
+    from ..data.splits import SPLITS
+
+    parser.add_argument("--model", metavar="DIR", help="a saved model (e.g. RUN/best); default the shipped one")
+    parser.add_argument("--data", metavar="DIR", help="dataset directory")
+    parser.add_argument("--split", choices=SPLITS, default="scene")
+    parser.add_argument("--side", choices=("test", "train"), default="test",
+                        help="test (default); train only to check fitting, and the report says so")
+    parser.add_argument("--templates", choices=("train", "heldout"), default="train",
+                        help="instruction templates: those seen in training, or the held-out ones")
+    parser.add_argument("--top-k", dest="top_k", type=int, default=5, help="k of J@k (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="fixes each sample's instruction (default 0)")
+    parser.add_argument("--limit", type=int, help="evaluate N evenly spaced samples only")
+    parser.add_argument("--batch-size", dest="batch_size", type=int, default=8)
+    parser.add_argument("--cache", metavar="DIR", help="feature cache directory (default ~/.cache/graspclip/features)")
+    parser.add_argument("--no-cache", dest="use_cache", action="store_false", help="do not cache encoder features")
+    parser.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
-def run(args) -> int:
-    raise NotYetImplemented("`graspclip eval` is not implemented yet (it arrives with the model issue (#4)).")
+def run(args: argparse.Namespace) -> int:
+    from ..errors import GraspclipError
+    from ..evaluate import evaluate
+    from ..models import GraspCLIP
+    from ..train.cache import FeatureCache
+    from ..train.ddp import pick_device
+
+    if not args.data:
+        raise GraspclipError("no dataset given (--data DIR)")
+    if args.limit is not None and args.limit < 1:
+        raise GraspclipError(f"--limit must be >= 1, got {args.limit}")
+    model = GraspCLIP.from_pretrained(args.model).to(pick_device(args.device))
+    features = FeatureCache(model, args.cache) if args.use_cache else None
+    report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,
+                      seed=args.seed, batch_size=args.batch_size, max_samples=args.limit, features=features,
+                      progress=not args.json)
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
+    return 0

@@ -1,0 +1,104 @@
+"""`graspclip train` and `graspclip eval` on the real 64-px reference dataset, with the tiny model."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import torch
+
+import graspclip.train.loop as loop
+from graspclip.cli import build_parser, main
+from graspclip.errors import GraspclipError
+from graspclip.evaluate import evaluate
+from graspclip.models import GraspCLIP
+from graspclip.models.encoders import FrozenEncoder
+from test_data_helpers import reference_dataset
+from test_train_support import TinyText, TinyVisual, single_thread, tiny_model
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    with single_thread():
+        yield
+
+
+@pytest.fixture(scope="module")
+def ref(tmp_path_factory):
+    return reference_dataset(tmp_path_factory)
+
+
+@pytest.fixture
+def tiny_loading(monkeypatch):
+    """Saved models load with the tiny encoder instead of the offline one."""
+    original = GraspCLIP.from_pretrained.__func__
+
+    def from_pretrained(cls, directory=None, **kwargs):
+        return original(cls, directory, encoder=FrozenEncoder(TinyVisual(), TinyText()))
+
+    monkeypatch.setattr(GraspCLIP, "from_pretrained", classmethod(from_pretrained))
+
+
+@pytest.fixture
+def tiny_models(monkeypatch, tiny_loading):
+    """The CLI builds and loads the tiny model instead of the 224-px offline one."""
+    monkeypatch.setattr(loop, "build_model", lambda cfg: tiny_model(cls=GraspCLIP))
+
+
+def test_train_then_eval_from_the_command_line(ref, tmp_path, tiny_models, capsys):
+    run_dir, cache = tmp_path / "run", tmp_path / "cache"
+    argv = ["train", "--data", str(ref), "--split", "scene", "--out", str(run_dir), "--steps", "4",
+            "--batch-size", "2", "--eval-every", "2", "--checkpoint-every", "2", "--log-every", "1",
+            "--cache", str(cache), "--no-progress"]
+    assert main(argv) == 0
+    assert "trained to step 4/4" in capsys.readouterr().out
+    rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+    assert [r["step"] for r in rows if r["val_n"]] == ["2", "4"] and int(rows[-1]["val_n"]) > 0
+    assert (run_dir / "best" / "config.json").is_file() and (run_dir / "final" / "model.safetensors").is_file()
+
+    assert main(argv) == 0  # the same command on a finished run: nothing to do
+    assert main(["train", "--out", str(run_dir), "--steps", "5", "--no-progress"]) == 0  # resume, extended
+    assert json.loads((run_dir / "summary.json").read_text())["resumed_from"] == 4
+    assert main(["train", "--out", str(run_dir), "--split", "instance"]) == 1  # another experiment
+    assert "split: run has 'scene', now 'instance'" in capsys.readouterr().err
+
+    assert main(["eval", "--model", str(run_dir / "final"), "--data", str(ref), "--split", "scene", "--json",
+                 "--cache", str(cache)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["side"] == "test" and report["n"] == int(rows[-1]["val_n"])
+    assert set(report["breakdown"]) >= {"kind", "task"}
+
+
+def test_evaluate_reads_a_dataset_directory_in_the_models_frame(ref):
+    model = tiny_model(cls=GraspCLIP)
+    report = evaluate(model, ref, "instance", templates="heldout", top_k=2)
+    assert report.n > 0 and report.templates == "heldout" and report.split == "instance"
+
+
+def test_init_fine_tunes_a_saved_model_and_refuses_contradicting_options(tmp_path, tiny_loading):
+    from graspclip.train import TrainConfig, build_model
+
+    trained = tiny_model(seed=3, cls=GraspCLIP)
+    trained.save_pretrained(tmp_path / "model")
+    start = build_model(TrainConfig(init=str(tmp_path / "model")))
+    assert all(torch.equal(v, trained.trainable_state_dict()[k]) for k, v in start.trainable_state_dict().items())
+    assert start.config.to_dict() == trained.config.to_dict()
+    with pytest.raises(GraspclipError, match="fusion"):
+        build_model(TrainConfig(init=str(tmp_path / "model"), fusion=("fag",)))
+
+
+def test_cli_options_layer_over_config_file_and_saved_run(tmp_path):
+    from graspclip.commands.train import build_config
+
+    (tmp_path / "c.yaml").write_text("data: D\nsplit: instance\nlr: 3.0e-4\nsteps: 10\n")
+    parser = build_parser()
+    cfg = build_config(parser.parse_args(["train", "--config", str(tmp_path / "c.yaml"), "--out", "R",
+                                          "--steps", "20", "--fusion", "cog", "cog", "--no-cache", "--no-eval"]))
+    assert (cfg.split, cfg.lr, cfg.steps, cfg.fusion) == ("instance", 3e-4, 20, ("cog", "cog"))
+    assert not cfg.use_cache and not cfg.validation
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(cfg.to_json())
+    again = build_config(parser.parse_args(["train", "--out", str(run_dir)]))  # resume: the run's own options
+    assert again.resume_mismatches(cfg) == [] and again.lr == 3e-4
