@@ -103,7 +103,7 @@ def test_gradients_reach_the_trainable_parts_only(offline):
     fag = model.fusion.fine.grounding
     # Gates get a gradient at once; the gated branches only after their gate moved from 0.
     assert all(float(a.grad.abs()) > 0 for a in (fag.alpha_sa, fag.alpha_ca, fag.alpha_ffn))
-    assert float(fag.self_attn.in_proj_weight.grad.abs().sum()) == 0.0
+    assert float(fag.self_attn.q.weight.grad.abs().sum()) == 0.0
     assert float(model.fusion.coarse.grounding.proj.weight.grad.abs().sum()) > 0  # COG learns from step 1
     assert float(model.decoder.angle.weight.grad.abs().sum()) > 0
 
@@ -200,7 +200,6 @@ def test_save_and_load_round_trip(offline, features, tmp_path):
     assert stored and not any(k.startswith("encoder.") for k in stored)
     loaded = GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
     assert loaded.config == model.config and not loaded.training
-    model.eval()  # same mode: eval attention takes PyTorch's fused path, ~1e-6 away from train's
     with torch.no_grad():
         a, b = model.forward_features(*features), loaded.forward_features(*features)
     assert all(torch.equal(a[k], b[k]) for k in a)

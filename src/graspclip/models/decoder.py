@@ -1,7 +1,10 @@
 """Decoder: three bottleneck blocks up to v_pred, three 1x1 heads, and the paper's loss.
 
 Block = CLIPort's ConvBlock + IdentityBlock (ResNet bottlenecks: 1x1 -> 3x3 -> 1x1 plus a
-projected, then identity, residual), then a bilinear x``factor`` upsample. The paper gives
+projected, then identity, residual), then a bilinear x``factor`` upsample. Unlike CLIPort's
+(whose 3x3 is as wide as the block), the 3x3 runs at half the width, as a ResNet bottleneck
+does: at map resolution these blocks are the decoder's cost (measured: 15 of the 36 ms of a
+cpu-preset prediction on a cached image, with full-width 3x3 convs). The paper gives
 v_fag at stride 2 and v_pred at the input resolution, so its three blocks upsample (2, 1, 1) in
 total x2 (its "640 x 640" v_pred is for a 640-px input); the factors are configuration.
 """
@@ -21,6 +24,7 @@ HEADS = ("quality", "angle", "width")
 # Initial head biases at a plausible background rate (as RetinaNet does), so early training is
 # not spent learning that almost no pixel is a grasp centre and almost no bin is its angle.
 QUALITY_PRIOR = 0.01
+BOTTLENECK_REDUCTION = 2  # width of a bottleneck's 3x3 conv = block width / this
 
 
 def _prior_bias(p: float) -> float:
@@ -30,11 +34,11 @@ def _prior_bias(p: float) -> float:
 class Bottleneck(nn.Module):
     def __init__(self, in_channels: int, out_channels: int):
         super().__init__()
-        c = out_channels
+        c, mid = out_channels, max(1, out_channels // BOTTLENECK_REDUCTION)
         self.body = nn.Sequential(
-            nn.Conv2d(in_channels, c, 1, bias=False), group_norm(c), nn.ReLU(inplace=True),
-            nn.Conv2d(c, c, 3, padding=1, bias=False), group_norm(c), nn.ReLU(inplace=True),
-            nn.Conv2d(c, c, 1, bias=False), group_norm(c))
+            nn.Conv2d(in_channels, mid, 1, bias=False), group_norm(mid), nn.ReLU(inplace=True),
+            nn.Conv2d(mid, mid, 3, padding=1, bias=False), group_norm(mid), nn.ReLU(inplace=True),
+            nn.Conv2d(mid, c, 1, bias=False), group_norm(c))
         self.shortcut = nn.Identity() if in_channels == out_channels else nn.Sequential(
             nn.Conv2d(in_channels, c, 1, bias=False), group_norm(c))
 

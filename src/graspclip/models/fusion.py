@@ -58,6 +58,31 @@ class SentenceGate(nn.Module):
         return x * self.proj(text.sentence)[:, :, None, None]
 
 
+class Attention(nn.Module):
+    """Multi-head attention of queries ``x`` (B, N, C) over ``context`` (B, M, C).
+
+    Written on ``F.scaled_dot_product_attention`` rather than ``nn.MultiheadAttention``: in eval
+    mode the latter takes a fast path that materialises the N x N scores (28 x 28 map: 784^2 x
+    heads) and rounds differently from its training path; SDPA's fused kernel does neither.
+    """
+
+    def __init__(self, channels: int, num_heads: int):
+        super().__init__()
+        self.num_heads = num_heads
+        self.q = nn.Linear(channels, channels)
+        self.kv = nn.Linear(channels, 2 * channels)
+        self.out = nn.Linear(channels, channels)
+
+    def forward(self, x: torch.Tensor, context: torch.Tensor, key_mask: torch.Tensor | None = None) -> torch.Tensor:
+        """``key_mask`` (B, M) bool: True where ``context`` may be attended to."""
+        b, n, c = x.shape
+        heads = lambda t: t.unflatten(-1, (self.num_heads, -1)).transpose(1, 2)  # (B, heads, L, C / heads)
+        k, v = self.kv(context).chunk(2, dim=-1)
+        mask = None if key_mask is None else key_mask[:, None, None, :]
+        y = F.scaled_dot_product_attention(heads(self.q(x)), heads(k), heads(v), attn_mask=mask)
+        return self.out(y.transpose(1, 2).reshape(b, n, c))
+
+
 class AffordanceAttention(nn.Module):
     """FAG grounding on the flattened map: self-attention, cross-attention to the projected
     words, FFN; each residual branch scaled by its own learnable alpha, initialised to 0, so the
@@ -69,9 +94,9 @@ class AffordanceAttention(nn.Module):
         super().__init__()
         self.word_proj = nn.Linear(token_dim, channels)  # l_word -> l~_word (T x C)
         self.norm_sa = nn.LayerNorm(channels)
-        self.self_attn = nn.MultiheadAttention(channels, num_heads, batch_first=True)
+        self.self_attn = Attention(channels, num_heads)
         self.norm_ca = nn.LayerNorm(channels)
-        self.cross_attn = nn.MultiheadAttention(channels, num_heads, batch_first=True)
+        self.cross_attn = Attention(channels, num_heads)
         self.norm_ffn = nn.LayerNorm(channels)
         self.ffn = nn.Sequential(nn.Linear(channels, ffn_ratio * channels), nn.GELU(),
                                  nn.Linear(ffn_ratio * channels, channels))
@@ -83,10 +108,10 @@ class AffordanceAttention(nn.Module):
         b, c, h, w = x.shape
         z = x.flatten(2).transpose(1, 2)  # (B, HW, C)
         q = self.norm_sa(z)
-        z = z + self.alpha_sa * self.self_attn(q, q, q, need_weights=False)[0]
+        z = z + self.alpha_sa * self.self_attn(q, q)
         words = self.word_proj(text.tokens)
         q = self.norm_ca(z)  # queries from the self-attended map, keys and values from the words
-        z = z + self.alpha_ca * self.cross_attn(q, words, words, key_padding_mask=~text.mask, need_weights=False)[0]
+        z = z + self.alpha_ca * self.cross_attn(q, words, key_mask=text.mask)
         z = z + self.alpha_ffn * self.ffn(self.norm_ffn(z))
         return z.transpose(1, 2).reshape(b, c, h, w)
 

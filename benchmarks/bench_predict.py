@@ -1,0 +1,105 @@
+"""Latency of GraspCLIP.predict on this machine (CPU by default).
+
+    python benchmarks/bench_predict.py                 # cpu preset, offline encoder, 640x480 image
+    python benchmarks/bench_predict.py --model DIR     # a saved model instead
+    python benchmarks/bench_predict.py --preset paper --repeats 10
+
+Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
+decoder, decoding; the text cache is cleared before every call so the instruction is encoded
+too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
+decoder + decoding). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
+average is printed because other processes on a shared machine inflate the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+
+TARGETS_MS = {"predict": 100.0, "predict(encoding)": 30.0}
+WARMUP = 5
+INSTRUCTION = "use the mug to pour water"
+
+
+def timed(fn, repeats: int) -> tuple[float, float]:
+    """(median, 90th percentile) milliseconds of ``fn()``."""
+    for _ in range(WARMUP):
+        fn()
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        samples.append(1000.0 * (time.perf_counter() - start))
+    samples.sort()
+    return statistics.median(samples), samples[min(len(samples) - 1, int(0.9 * len(samples)))]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", help="a save_pretrained directory (default: a fresh model)")
+    parser.add_argument("--preset", default="cpu")
+    parser.add_argument("--encoder", default="offline")
+    parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--threads", type=int, help="torch.set_num_threads (default: torch's choice)")
+    args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+
+    from graspclip.models import GraspCLIP, ModelConfig
+
+    torch.manual_seed(0)
+    if args.model:
+        model = GraspCLIP.from_pretrained(args.model)
+    else:  # latency does not depend on the weights' values
+        model = GraspCLIP(ModelConfig.from_preset(args.preset, encoder=args.encoder)).eval()
+    w, h = (int(v) for v in args.image_size.lower().split("x"))
+    image = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
+    encoding = model.encode_image(image)
+
+    def uncached(fn):
+        def run():
+            model.clear_text_cache()
+            fn()
+        return run
+
+    with torch.inference_mode():
+        visual, text = encoding.visual, model.encode_text([INSTRUCTION])
+        v_fag = model.fusion(visual, text)["v_fag"]
+        out = model.decoder(v_fag)
+        q = torch.sigmoid(out["quality"][0, 0]).numpy()
+        a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
+        size = (model.config.input_size, model.config.input_size)
+        rows = {
+            "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
+            "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
+            "  preprocess": lambda: model.preprocess(image),
+            "  encode_image": lambda: model.encode_image(image),
+            "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),
+            "  fusion": lambda: model.fusion(visual, text),
+            "  decoder": lambda: model.decoder(v_fag),
+            "  codec.decode": lambda: model.codec.decode(q, a, wm, size, 1),
+        }
+        results = {name: timed(fn, args.repeats) for name, fn in rows.items()}
+
+    cfg = model.config
+    print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
+          f"{os.cpu_count()} CPUs | torch {torch.__version__}, {torch.get_num_threads()} threads | "
+          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"model: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, input {cfg.input_size} px, "
+          f"maps {cfg.map_size} px; image {w}x{h}; {args.repeats} repeats after {WARMUP} warm-up")
+    print(f"{'':20s} {'median ms':>10s} {'p90 ms':>8s} {'target':>8s}")
+    for name, (median, p90) in results.items():
+        target = TARGETS_MS.get(name)
+        verdict = "" if target is None else f"<= {target:.0f} {'ok' if median <= target else 'MISSED'}"
+        print(f"{name:20s} {median:10.1f} {p90:8.1f}   {verdict}")
+
+
+if __name__ == "__main__":
+    main()
