@@ -11,9 +11,12 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
                  "--disable-component-update", "--disable-sync"]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def chromium():
-    """A headless Chromium driven by Playwright; skips where either is missing (CI installs both)."""
+    """A headless Chromium driven by Playwright; skips where either is missing (CI installs both).
+
+    Module scope, not session: Playwright's sync API cannot start while another instance runs in
+    the same thread, and tests that start their own (test_annotate_browser.py) may follow."""
     sync_api = pytest.importorskip("playwright.sync_api")
     if not CHROMIUM.exists():
         pytest.skip("needs Debian's chromium at /usr/bin/chromium (apt-get install -y chromium)")
