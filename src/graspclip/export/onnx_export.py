@@ -77,8 +77,8 @@ def _text_parts(model):
 
 def _export(module: nn.Module, args: tuple, path: Path, inputs, outputs, dynamic_axes=None) -> None:
     module.eval()  # also after export: the exporter restores the *wrapper's* mode onto the children
-    # With gradients on, nn.MultiheadAttention takes its plain path; under no_grad it would use
-    # the fused _native_multi_head_attention, which has no ONNX symbolic.
+    # Traced with gradients on: under no_grad some modules (nn.MultiheadAttention, in an encoder
+    # or an older fusion) switch to fused eval kernels that have no ONNX symbolic.
     with torch.enable_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the tracer's and the deprecation notices are about torch, not us
         torch.onnx.export(module, args, str(path), dynamo=False, opset_version=fmt.OPSET, input_names=list(inputs),

@@ -7,8 +7,9 @@
     DIR/tokenizer.json    the text encoder's tokenizer (Hugging Face ``tokenizers`` format)
     DIR/graspclip_onnx.json   this format's version, the model config (codec included), opset
 
-The fusion graph takes tokens padded to ``max_tokens``: its traced attention reshapes fix the
-word count, and padded words are masked out of every attention, so padding changes nothing.
+The fusion graph takes tokens padded to ``max_tokens``: a traced graph may keep the word count
+it saw as a constant in its reshapes, and padded words are masked out of every attention, so
+padding changes nothing (the export checks it against the unpadded PyTorch result).
 Both sides import this module; it needs only the standard library.
 """
 
