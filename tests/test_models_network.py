@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from graspclip.errors import GraspclipError
-from graspclip.models import GraspCLIP, ModelConfig, PRESETS, create_encoder
+from graspclip.models import GraspCLIP, ModelConfig, PRESETS
 from graspclip.models import graspclip as graspclip_module
 from graspclip.models.fusion import AffordanceAttention
 from test_models_support import offline_encoder, one_thread

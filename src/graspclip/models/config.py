@@ -1,6 +1,7 @@
 """ModelConfig: everything needed to rebuild a GraspCLIP network, saved as config.json.
 
-Presets are data (``PRESETS``): ``from_preset(name, **overrides)``.
+Presets are data (``PRESETS``): ``from_preset(name, **overrides)``. They fix sizes, not the
+encoder (default ``offline``; the paper's is ``encoder="clip-rn50"`` with CLIP weights).
 
 * ``paper``: the paper's sizes for a 320-px input. With ``encoder="clip-rn50"``: v_high 10x10x1024
   (after the trainable 2048 -> 1024 projection), v_mid 20x20x1024, v_low 80x80x256, v_cog

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 
-import torch
 from torch import nn
 
 from ..errors import GraspclipError
