@@ -17,7 +17,8 @@ def configure(parser) -> None:
                                                              "0.0.0.0 exposes the unauthenticated API)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"default {DEFAULT_PORT}")
     parser.add_argument("--workers", type=int, default=default_workers(),
-                        help="inference workers, each with its own copy of the model (default: cores / 2)")
+                        help="inference workers, each with its own copy of the model "
+                             "(default: one per core, at most 4)")
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
                         help=f"seconds per request, queueing included, before a 504 (default {DEFAULT_TIMEOUT_S:g})")
     parser.add_argument("--queue", type=int, default=DEFAULT_QUEUE_SIZE,

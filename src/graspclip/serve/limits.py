@@ -32,9 +32,14 @@ DEFAULT_QUEUE_SIZE = 16  # requests waiting for a worker; beyond this the servic
 MAX_CONCURRENT_DECODES = 4
 
 
+# Default workers: one per core up to this many. Several single-threaded workers served 1.6x
+# the requests of one two-threaded worker on a busy 2-core machine (docs/serving.md); past a
+# few, each further copy of the model (~100-200 MB) buys little, so the rest go to threads.
+MAX_DEFAULT_WORKERS = 4
+
+
 def default_workers() -> int:
-    """One worker per two cores (each worker's torch runs on the cores it gets), at least one."""
-    return max(1, (os.cpu_count() or 1) // 2)
+    return max(1, min(os.cpu_count() or 1, MAX_DEFAULT_WORKERS))
 
 
 @dataclass(frozen=True)
