@@ -7,9 +7,9 @@ encoder (default ``offline``; the paper's is ``encoder="clip-rn50"`` with CLIP w
   (after the trainable 2048 -> 1024 projection), v_mid 20x20x1024, v_low 80x80x256, v_cog
   40x40x256, v_fag 160x160x64, v_pred 320x320x16. The paper's v_pred is "640x640" for a 640
   input; for a 320 input we keep it at the input resolution (the decoder upsamples x2 once).
-* ``cpu``: for CPU inference: 224-px input, narrower channels, maps at half the input
-  resolution (112x112), and codec lengths scaled by 224/320 so a grasp keeps its size in the
-  original image of the dataset's 320-px scenes.
+* ``cpu``: for CPU inference: 224-px input, narrower channels (attention heads as wide as the
+  paper preset's, 32), maps at half the input resolution (112x112), and codec lengths scaled by
+  224/320 so a grasp keeps its size in the original image of the dataset's 320-px scenes.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ _CPU_SCALE = 224 / 320  # the cpu preset's input size relative to the dataset's 
 PRESETS: dict[str, dict] = {
     "paper": dict(input_size=320, map_size=320, high_dim=1024, stage_dims=(256, 64), num_heads=8, ffn_ratio=4,
                   decoder_dims=(32, 16, 16), decoder_upsample=(2, 1, 1), codec=GraspMapCodec().to_dict()),
-    "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 32), num_heads=4, ffn_ratio=2,
+    "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 32), num_heads=2, ffn_ratio=2,
                 decoder_dims=(16, 16, 16), decoder_upsample=(1, 1, 1),
                 codec=GraspMapCodec(max_width=MAX_WIDTH_PX * _CPU_SCALE, jaw_height=DEFAULT_JAW_HEIGHT_PX * _CPU_SCALE,
                                     peak_min_distance=PEAK_MIN_DISTANCE_PX * _CPU_SCALE,
