@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 
 import pytest
 
@@ -36,7 +37,9 @@ def test_counts_are_cumulative_and_ordered_like_table_ii(tmp_path):
     md = paths["md"].read_text()
     assert "| n1 | 4/5 | 3/5 | 3/5 | 60.00 % |" in md and "95 % (19/19/19 of 20)" in md
     assert len(paths["trials"].read_text().splitlines()) == 6
-    assert all(p.stat().st_mode & 0o777 == 0o644 for p in paths.values())  # readable, not the temp file's 0600
+    umask = os.umask(0)
+    os.umask(umask)
+    assert all(p.stat().st_mode & 0o777 == 0o666 & ~umask for p in paths.values())  # ordinary files, not 0600
     assert "seed 7" in format_markdown(rows, "oracle", 7)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from .errors import GraspclipError
+from .fileio import atomic_write
 
 MAX_IMAGE_SIDE = 8192  # larger images are refused rather than resized: likely a mistake or an attack
 MAX_IMAGE_PIXELS = MAX_IMAGE_SIDE * MAX_IMAGE_SIDE
@@ -60,10 +61,4 @@ def save_png_atomic(image: Image.Image | np.ndarray, path: str | os.PathLike) ->
     if p.parent and not p.parent.exists():
         raise GraspclipError(f"{p}: folder {p.parent} does not exist")
     pil = image if isinstance(image, Image.Image) else Image.fromarray(np.asarray(image))
-    tmp = p.with_name(f".{p.name}.tmp{os.getpid()}")
-    try:
-        pil.save(tmp, format="PNG")
-        os.replace(tmp, p)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return p
+    return atomic_write(p, lambda tmp: pil.save(tmp, format="PNG"))

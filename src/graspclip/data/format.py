@@ -14,9 +14,9 @@ Layout (documented in docs/dataset.md)::
                                      its flags) and the sha256 of the four images
 
 Every write goes to a temporary file in the same directory and is moved into place with
-``os.replace``, so a reader (or a resumed generator) never sees half a file. Every read that fails
-raises :class:`DataError` naming the file. JSON is written with fixed separators and key order so
-the same content always gives the same bytes.
+``os.replace`` (:mod:`graspclip.fileio`), so a reader (or a resumed generator) never sees half a
+file. Every read that fails raises :class:`DataError` naming the file. JSON is written with fixed
+separators and key order so the same content always gives the same bytes.
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ import hashlib
 import io
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 
 from ..errors import DataError
+from ..fileio import TMP_PREFIX, dumps_json, write_bytes_atomic, write_json_atomic  # noqa: F401 (re-exported)
 
 FORMAT_VERSION = 1  # bump when a reader of the previous version could misread the files
 GENERATOR_VERSION = "1.0"  # bump when the same seed would give different scenes or splits
@@ -43,7 +43,6 @@ SCENES_DIR = "scenes"
 SCENE_FILES = ("rgb.png", "depth.png", "instance.png", "part.png")
 SCENE_META = "meta.json"
 SCENE_ID_DIGITS = 6
-TMP_PREFIX = ".tmp-"
 
 DEPTH_SCALE_MM = 1000.0  # metres -> stored uint16 millimetres
 DEPTH_MAX_MM = np.iinfo(np.uint16).max  # deeper readings saturate (the camera sees < 2 m anyway)
@@ -80,11 +79,6 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 
 # ---- encoding (bytes are produced in memory so they can be hashed before they are written) ----
-def dumps_json(obj: Any) -> bytes:
-    """Canonical JSON bytes: sorted keys are not used, insertion order is (it is deterministic)."""
-    return (json.dumps(obj, separators=(",", ":"), ensure_ascii=False, allow_nan=False) + "\n").encode()
-
-
 def dumps_jsonl(rows: list[Any]) -> bytes:
     return b"".join(dumps_json(r) for r in rows)
 
@@ -119,33 +113,6 @@ def encode_labels(labels: np.ndarray) -> bytes:
     if stored.min(initial=0) < 0 or stored.max(initial=0) > LABEL_MAX:
         raise ValueError(f"segmentation labels must lie in [-1, {LABEL_MAX - LABEL_OFFSET}]")
     return _png_bytes(Image.fromarray(stored.astype(np.uint8), "L"))
-
-
-# ---- atomic writers -------------------------------------------------------------------------
-def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` is either absent, the old file or the new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + path.name + ".", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def write_json_atomic(path: str | os.PathLike, obj: Any) -> str:
-    """Write canonical JSON atomically; returns the sha256 of the bytes written."""
-    data = dumps_json(obj)
-    write_bytes_atomic(path, data)
-    return sha256_bytes(data)
 
 
 # ---- checked readers ------------------------------------------------------------------------

@@ -18,12 +18,12 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from ..errors import DataError, GraspclipError
+from ..fileio import make_temp_dir
 from . import format as fmt
 from .splits import Partition, SceneObjects, ScenePlan, assign_samples, make_partition, plan_scenes
 
@@ -191,7 +191,7 @@ def render_scene(out: str, plan_dict: dict) -> int:
             "annotation": _annotation_line(plan, scene, annotations),
             "files": {name: fmt.sha256_bytes(data) for name, data in files.items()}}
     final = fmt.scene_dir(out, plan.index)
-    tmp = Path(tempfile.mkdtemp(prefix=f"{fmt.TMP_PREFIX}{final.name}-", dir=final.parent))
+    tmp = make_temp_dir(final.parent, f"{fmt.TMP_PREFIX}{final.name}-")  # ordinary mode, not mkdtemp's 0700
     try:
         for name, data in files.items():
             (tmp / name).write_bytes(data)

@@ -10,7 +10,7 @@ from torch.utils.data import Dataset
 from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED
-from .checkpoint import fresh_directory, publish, replace_directory
+from .checkpoint import fresh_directory, replace_directory
 from .config import TrainConfig
 
 TRAINING_INFO_FILE = "training.json"  # written beside a saved model: which step, which validation
@@ -60,4 +60,4 @@ def save_model(model: nn.Module, directory: Path, info: dict) -> None:
     tmp = fresh_directory(directory.with_name(directory.name + ".tmp"))
     model.save_pretrained(tmp)
     write_json_atomic(tmp / TRAINING_INFO_FILE, info)
-    replace_directory(publish(tmp), directory)
+    replace_directory(tmp, directory)

@@ -32,9 +32,8 @@ import torch
 from torch import nn
 
 from ..errors import GraspclipError
+from ..fileio import write_bytes_atomic
 from ..models.features import TextFeatures, VisualFeatures
-from ..models.serialization import atomic_write
-from .checkpoint import publish
 
 CACHE_FORMAT = 1  # bump when the stored layout changes: old entries then simply stop matching
 CACHE_ENV = "GRASPCLIP_FEATURE_CACHE"
@@ -54,9 +53,7 @@ def default_cache_dir() -> Path:
 def _write(path: Path, data: bytes) -> None:
     """Atomic (temporary file + os.replace) but not fsynced: after a power loss a cache file may be
     damaged, and a damaged file is recomputed; syncing every file would cost more than it saves."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
-    publish(path)  # a --cache directory may be shared by a team
+    write_bytes_atomic(path, data, fsync=False)  # ordinary mode: a --cache directory may be shared by a team
 
 
 def _tensor_bytes(t: torch.Tensor) -> memoryview:

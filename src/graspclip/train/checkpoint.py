@@ -26,8 +26,8 @@ from typing import Any
 import torch
 from torch import nn
 
-from ..data.format import write_bytes_atomic, write_json_atomic
 from ..errors import GraspclipError
+from ..fileio import fsync_dir, write_bytes_atomic, write_json_atomic
 
 CHECKPOINT_DIR = "checkpoint"
 TMP_SUFFIX = ".tmp"
@@ -53,28 +53,6 @@ class TrainState:
 
 
 # ---- directories --------------------------------------------------------------------------
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # not every platform opens directories
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def publish(path: Path) -> Path:
-    """Give a file, or every file under a directory, the mode an ordinary new file gets (0666 less
-    the umask). The atomic writers go through private temporary files (0600), but run outputs and
-    shared caches are for other people and tools to read too."""
-    umask = os.umask(0)
-    os.umask(umask)
-    for p in [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]:
-        os.chmod(p, 0o666 & ~umask)
-    return path
-
-
 def fresh_directory(path: Path) -> Path:
     """An empty directory at ``path`` (a leftover from a crashed write is removed first)."""
     if path.exists():
@@ -95,7 +73,7 @@ def replace_directory(tmp: Path, final: Path) -> None:
     if final.exists():
         os.replace(final, old)
     os.replace(tmp, final)
-    _fsync_dir(final.parent)
+    fsync_dir(final.parent)
     if old.exists():
         shutil.rmtree(old)
 
@@ -190,8 +168,7 @@ def save_checkpoint(run_dir: Path, model: nn.Module, optimizer: torch.optim.Opti
     _save_tensors(tmp / RNG_FILE, rng_tensors)
     write_json_atomic(tmp / STATE_FILE, {"format": CHECKPOINT_FORMAT, "train": asdict(state), "optimizer": opt_meta,
                                          "rng": rng_scalars, "config": config})
-    publish(tmp)
-    _fsync_dir(tmp)
+    fsync_dir(tmp)
     replace_directory(tmp, final)
     return final
 

@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Iterable
 
 from ..data.format import write_bytes_atomic
-from .checkpoint import publish
 
 METRICS_FILE = "metrics.csv"
 TENSORBOARD_DIR = "tb"
@@ -63,7 +62,6 @@ class MetricsLog:
         writer.writeheader()
         writer.writerows(kept)
         write_bytes_atomic(self.path, buf.getvalue().encode("utf-8"))
-        publish(self.path)
 
     def log(self, step: int, values: dict[str, float | int | None]) -> None:
         if not self.enabled:

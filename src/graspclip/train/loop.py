@@ -42,7 +42,7 @@ from ..errors import GraspclipError
 from ..evaluate import evaluate
 from .build import build_model, open_dataset, save_model, trainable_parameters
 from .cache import FeatureCache
-from .checkpoint import TrainState, find_checkpoint, load_checkpoint, publish, save_checkpoint
+from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
 from .config import TrainConfig
 from .ddp import (DistInfo, any_rank, barrier, gather_tensor, init_distributed, mean_across_ranks,
                   shutdown_distributed, wrap_for_training)
@@ -161,7 +161,6 @@ class Trainer:
         result = self._result(s, stopped, s.samples / elapsed if s.samples and elapsed > 0 else None)
         if info.is_main:
             write_json_atomic(s.run_dir / SUMMARY_FILE, {**asdict(result), "run_dir": str(s.run_dir)})
-            publish(s.run_dir / SUMMARY_FILE)
         return result
 
     def _result(self, s: _Session, stopped: bool, rate: float | None) -> TrainResult:
@@ -211,7 +210,6 @@ class Trainer:
         if info.is_main:
             run_dir.mkdir(parents=True, exist_ok=True)
             write_json_atomic(path, cfg.to_dict())
-            publish(path)
         barrier(info)
 
     @staticmethod

@@ -26,13 +26,13 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Sequence
 
 from ...errors import DataError, GraspclipError
+from ...fileio import fsync_dir, make_temp_dir
 from ...grasp import Grasp
 from .. import format as fmt
 
@@ -126,21 +126,8 @@ def _apply_journal(root: Path) -> None:
     for name in INDEX_FILES:  # idempotent: a file already moved is simply absent
         if (pending / name).exists():
             os.replace(pending / name, root / name)
-    _fsync_dir(root)
+    fsync_dir(root)
     shutil.rmtree(pending, ignore_errors=True)
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # some filesystems do not open directories; the renames are still atomic
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 @contextmanager
@@ -154,12 +141,9 @@ def staged_directory(out: str | os.PathLike) -> Iterator[Path]:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise GraspclipError(f"{out} already exists and is not empty; choose a new --out directory")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX + out.name + "-", dir=out.parent))
+    tmp = make_temp_dir(out.parent, STAGING_PREFIX + out.name + "-")  # an ordinary directory, not mkdtemp's 0700
     try:
         yield tmp
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; the dataset is an ordinary directory
         if out.exists():
             out.rmdir()
         os.rename(tmp, out)
