@@ -32,12 +32,12 @@ if ! torch_ok; then
   torch_ok || { echo "setup: torch/torchvision still do not import; see README 'Installing PyTorch'" >&2; exit 1; }
 fi
 
+pip_q -e ".[dev,clip,serve,onnx,browser]"
+
 # The CUDA build of torch brings triton, which bundles its own LLVM; loaded next to Mesa's llvmpipe
 # (headless MuJoCo rendering) it segfaults the process. Without a GPU triton is never used.
 if ! command -v nvidia-smi >/dev/null 2>&1 && "$PY" -m pip show triton >/dev/null 2>&1; then
   echo "setup: removing triton (GPU-only; clashes with Mesa's LLVM used for rendering)"
   "$PY" -m pip uninstall -y -q triton
 fi
-
-pip_q -e ".[dev,clip,serve,onnx,browser]"
 "$VENV/bin/graspclip" --version
