@@ -1,0 +1,97 @@
+"""Does the language change the grasp? Probes on freshly generated (never trained on) scenes.
+
+Two probes, each scored by where the top-1 grasp lands in the scene's part segmentation:
+
+* **part**: one object, two tasks that need different parts of it (knife: cut -> handle,
+  handover -> blade). A case counts when *both* grasps land on the part their task needs.
+* **object**: two different objects, one instruction naming each. A case counts when each grasp
+  lands on the object its instruction names.
+
+Chance for the object probe with two objects is about 1/4 (each grasp on the named object with
+probability ~1/2); the part probe's chance is lower still.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grasp import Grasp
+
+PROBE_SEED_OFFSET = 1_000_000  # scene seeds far from any dataset's (data generate uses 0..N)
+PART_PROBES = (  # (category, task, instruction) pairs whose required parts differ
+    ("knife", (("cut", "Use the knife to cut the bread."), ("handover", "Hand the knife over to me."))),
+    ("mug", (("drink", "Use the mug to drink some water."), ("handover", "Hand the mug over to me."))),
+    ("spatula", (("flip", "Use the spatula to flip the pancake."), ("handover", "Hand the spatula over to me."))),
+)
+OBJECT_PAIRS = (("knife", "mug"), ("spoon", "hammer"), ("scissors", "pan"), ("fork", "bottle"))
+
+
+@dataclass(frozen=True)
+class ProbeResult:
+    name: str
+    hits: int
+    n: int
+
+    @property
+    def rate(self) -> float:
+        return self.hits / self.n if self.n else float("nan")
+
+
+def _labels_at(scene, grasp: Grasp) -> tuple[int, str | None]:
+    """(object index, part name) under the grasp centre; (-1, None) on the table."""
+    h, w = scene.instance_seg.shape
+    c, r = min(max(int(grasp.x), 0), w - 1), min(max(int(grasp.y), 0), h - 1)
+    part = int(scene.part_seg[r, c])
+    return int(scene.instance_seg[r, c]), (scene.part_names[part] if part >= 0 else None)
+
+
+def _instances(category: str) -> list[str]:
+    from .objects import instances_of
+
+    return [inst.instance_id for inst in instances_of(category)]
+
+
+def part_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
+    from .ontology import load_ontology
+
+    ont = load_ontology()
+    rng = np.random.default_rng(seed)
+    hits = n = 0
+    for i in range(cases):
+        category, tasks = PART_PROBES[i % len(PART_PROBES)]
+        instance = str(rng.choice(_instances(category)))
+        scene = generator.generate(PROBE_SEED_OFFSET + seed * 10_000 + i, [instance], clutter="light")
+        if not scene.objects[0].upright:
+            continue
+        encoding = model.encode_image(scene.rgb)
+        ok = True
+        for task, text in tasks:
+            obj, part = _labels_at(scene, model.predict(encoding, text)[0])
+            ok &= obj == 0 and part in ont.affordance(category, task)
+        hits += ok
+        n += 1
+    return ProbeResult("part", hits, n)
+
+
+def object_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
+    from .ontology import load_ontology
+
+    ont = load_ontology()
+    rng = np.random.default_rng(seed)
+    hits = n = 0
+    for i in range(cases):
+        pair = OBJECT_PAIRS[i % len(OBJECT_PAIRS)]
+        ids = [str(rng.choice(_instances(c))) for c in pair]
+        scene = generator.generate(PROBE_SEED_OFFSET + seed * 10_000 + 5_000 + i, ids, clutter="light")
+        encoding = model.encode_image(scene.rgb)
+        ok = True
+        for index, category in enumerate(pair):
+            task = ont.tasks_for(category)[0]
+            _, text = ont.sample_instruction(rng, task, category=category)
+            obj, _ = _labels_at(scene, model.predict(encoding, text)[0])
+            ok &= obj == index
+        hits += ok
+        n += 1
+    return ProbeResult("object", hits, n)
