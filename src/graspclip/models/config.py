@@ -30,7 +30,7 @@ _CPU_SCALE = 224 / 320  # the cpu preset's input size relative to the dataset's 
 PRESETS: dict[str, dict] = {
     "paper": dict(input_size=320, map_size=320, high_dim=1024, stage_dims=(256, 64), num_heads=8, ffn_ratio=4,
                   decoder_dims=(32, 16, 16), decoder_upsample=(2, 1, 1), codec=GraspMapCodec().to_dict()),
-    "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 32), num_heads=2, ffn_ratio=2,
+    "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 16), num_heads=2, ffn_ratio=2,
                 decoder_dims=(16, 16, 16), decoder_upsample=(1, 1, 1),
                 codec=GraspMapCodec(max_width=MAX_WIDTH_PX * _CPU_SCALE, jaw_height=DEFAULT_JAW_HEIGHT_PX * _CPU_SCALE,
                                     peak_min_distance=PEAK_MIN_DISTANCE_PX * _CPU_SCALE,
