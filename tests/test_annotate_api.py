@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import socket
-import threading
-import time
 import urllib.error
 import urllib.request
 from contextlib import contextmanager
@@ -19,29 +16,13 @@ from graspclip.annotate.app import create_app  # noqa: E402
 from graspclip.data.importers import import_dataset, store  # noqa: E402
 from graspclip.data.reader import DatasetReader  # noqa: E402
 from test_import_sources import make_ocid_vlg  # noqa: E402
-
-START_TIMEOUT_S = 10
-
+from test_serve_support import serving  # noqa: E402
 
 @contextmanager
 def running_server(root):
     """uvicorn serving the annotation app on a free local port, in a thread."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(create_app(root), host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("the annotation server did not start")
-        time.sleep(0.02)
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(START_TIMEOUT_S)
+    with serving(create_app(root)) as url:
+        yield url
 
 
 def call(base, method, path, body=None):
