@@ -32,6 +32,7 @@ def test_import_counts_negatives_nan_and_report(cornell):
     assert report.positive == sum(len(p) for p, _ in CORNELL_IMAGES.values())
     assert report.negative == sum(len(n) for _, n in CORNELL_IMAGES.values())
     assert (report.skipped_nan_lines, report.skipped_nan_rectangles) == (1, 1)
+    assert any("NaN" in w and "cpos.txt:" in w for w in report.warnings)  # names the file and line
     assert (report.with_depth, report.without_depth) == (3, 1)
     saved = fmt.read_json(out / store.IMPORT_REPORT)
     assert saved["skipped_nan_lines"] == 1 and any("no task labels" in t for t in saved["cannot_train"])

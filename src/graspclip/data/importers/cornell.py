@@ -55,6 +55,7 @@ def read_rectangles(path: Path, negative: bool, report: ImportReport) -> list[So
         if nan_lines:
             report.skipped_nan_lines += nan_lines
             report.skipped_nan_rectangles += 1
+            report.warn(f"{where(path, group[0][0])}: rectangle with {nan_lines} NaN line(s) skipped")
             continue
         corners = np.array([[x, y] for _, x, y in group])
         out.append(SourceGrasp(grasp_from_corners(corners, where(path, group[0][0])), negative, corners, group[0][0]))
