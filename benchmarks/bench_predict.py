@@ -9,6 +9,11 @@ decoder, decoding; the text cache is cleared before every call so the instructio
 too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
 decoder + decoding). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
 average is printed because other processes on a shared machine inflate the numbers.
+
+On a 2-core machine shared with other busy processes, run with ``--threads 1``: two OpenMP
+threads then wait on each other at every op and predict takes seconds, not milliseconds
+(measured 1.3-2.9 s vs 58 ms at load average ~3); the same holds for serving, so set
+``torch.set_num_threads(1)`` there too.
 """
 
 from __future__ import annotations
