@@ -6,13 +6,13 @@ cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
 DATA=${DATA:-data/main}
 RUN=${RUN:-runs/shipped}
-STEPS=${STEPS:-1200}
+STEPS=${STEPS:-2200}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 # 1. The dataset: 1500 scenes at 320 px, seed 0 (resumes if interrupted).
 $G data generate --out "$DATA" --scenes 1500 --seed 0 --workers 2 --no-progress
 # 2. Train on the scene split's training side (the cpu preset, offline encoders, frozen).
-#    lr 3e-4 rather than the paper's 1e-4: the paper trains 500 epochs; we train ~0.3 epoch.
+#    lr 3e-4 rather than the paper's 1e-4: the paper trains 500 epochs; we train ~0.6 epoch.
 $G train --data "$DATA" --split scene --preset cpu --encoder offline --out "$RUN" \
    --steps "$STEPS" --batch-size 8 --lr 3e-4 --seed 0 --no-eval --log-every 25 \
    --checkpoint-every 250 --threads 1
