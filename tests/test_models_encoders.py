@@ -9,21 +9,10 @@ import torch
 from graspclip.errors import GraspclipError
 from graspclip.models import create_encoder, list_encoders, register_encoder
 from graspclip.models.efficientnet import lite0_classifier, load_lite0_state_dict
-from test_models_support import offline_encoder, one_thread
+from test_models_support import _single_threaded, offline  # noqa: F401 (fixtures)
 
 ESPRESSO, CUP, COFFEE_MUG = 967, 968, 504  # ImageNet class indices
 H, W = 224, 160  # a non-square input: strides must hold per axis
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded():
-    with one_thread():  # see one_thread: shared cores make two torch threads much slower
-        yield
-
-
-@pytest.fixture(scope="module")
-def offline():
-    return offline_encoder()
 
 
 @pytest.fixture(scope="module")

@@ -9,22 +9,11 @@ from graspclip.errors import GraspclipError
 from graspclip.models import GraspCLIP, ModelConfig, PRESETS
 from graspclip.models import graspclip as graspclip_module
 from graspclip.models.fusion import AffordanceAttention
-from test_models_support import offline_encoder, one_thread
+from test_models_support import _single_threaded, offline  # noqa: F401 (fixtures)
 
 SMALL = dict(input_size=64, map_size=32)  # the cpu architecture on a small input: fast tests
 FUSIONS = [("cog", "fag"), ("cog", "cog"), ("fag",), ("fag", "cog")]
 INSTRUCTIONS = ["pick up the red block", "hand me the blue one"]
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded():
-    with one_thread():  # see one_thread: shared cores make two torch threads much slower
-        yield
-
-
-@pytest.fixture(scope="module")
-def offline():
-    return offline_encoder()
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ import functools
 import math
 
 import numpy as np
+import pytest
 import torch
 
 from graspclip.grasp import Grasp
@@ -31,6 +32,18 @@ def one_thread():
         yield
     finally:
         torch.set_num_threads(before)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _single_threaded():
+    """Test modules that import this fixture run torch single-threaded (see one_thread)."""
+    with one_thread():
+        yield
+
+
+@pytest.fixture(scope="module")
+def offline():
+    return offline_encoder()
 
 
 def block_scene(rng: np.random.Generator, colours, size: int, jaw: float):
