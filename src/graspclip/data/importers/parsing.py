@@ -18,14 +18,19 @@ def where(path: str | os.PathLike, line: int | None = None) -> str:
     return f"{path}:{line}" if line is not None else str(path)
 
 
-def read_lines(path: Path) -> list[str]:
-    """The file's lines (without newlines); DataError if it is missing, unreadable or not text."""
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes; DataError naming it if it is missing or unreadable."""
     try:
-        data = path.read_bytes()
+        return path.read_bytes()
     except FileNotFoundError:
         raise DataError(f"missing source file {path}") from None
     except OSError as exc:
         raise DataError(f"cannot read source file {path}: {exc}") from None
+
+
+def read_lines(path: Path) -> list[str]:
+    """The file's lines (without newlines); DataError if it is missing, unreadable or not text."""
+    data = read_bytes(path)
     try:
         return data.decode("utf-8").splitlines()
     except UnicodeDecodeError as exc:
@@ -61,12 +66,7 @@ def grasp_from_corners(corners, place: str) -> Grasp:
 def _decode(path: Path) -> np.ndarray:
     from ...images import decode_image
 
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(f"missing source file {path}") from None
-    except OSError as exc:
-        raise DataError(f"cannot read source file {path}: {exc}") from None
+    data = read_bytes(path)
     try:
         return decode_image(data, name=str(path))
     except GraspclipError as exc:  # decode_image's message already names the file
