@@ -109,6 +109,15 @@ def predict_grasps(model: nn.Module, images: torch.Tensor, instructions: Sequenc
     return model.predict_batch(encodings, list(instructions), top_k=top_k)
 
 
+def predict_samples(model: nn.Module, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
+    """Ranked grasps for a collated batch: the model's own ``predict_samples(batch, top_k, features=)``
+    when it has one (methods that read more of a sample than its image and instruction, such as the
+    OG+TAG baseline's instance masks), else :func:`predict_grasps` on the images and instructions."""
+    if hasattr(model, "predict_samples"):
+        return model.predict_samples(batch, top_k, features=features)
+    return predict_grasps(model, batch["image"], batch["instruction"], top_k, features)
+
+
 def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", templates: str = "train",
              top_k: int = DEFAULT_TOP_K, seed: int = EVAL_SEED, batch_size: int = EVAL_BATCH_SIZE,
              max_samples: int | None = None, features=None, progress: bool = False) -> EvalReport:
@@ -134,7 +143,7 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
         from tqdm.auto import tqdm
 
         for batch in tqdm(loader, desc="evaluate", unit="batch", disable=not progress, leave=False):
-            preds = predict_grasps(model, batch["image"], batch["instruction"], top_k, features)
+            preds = predict_samples(model, batch, top_k, features)
             for ranked, gt_rows, meta in zip(preds, batch["grasps"], batch["meta"]):
                 gts = [Grasp.from_array(r) for r in gt_rows.tolist()]
                 ok = bool(ranked) and grasp_success(ranked[0], gts)
