@@ -90,12 +90,9 @@ def evenly_spaced(n: int, limit: int | None) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, limit).round().astype(int).tolist()))
 
 
-def predict_grasps(model: nn.Module, images: torch.Tensor, instructions: Sequence[str], top_k: int,
-                   features=None) -> list[list[Grasp]]:
-    """Ranked grasps in the input frame for a batch of preprocessed square images.
-
-    ``features`` (a FeatureCache) supplies the frozen visual features when given.
-    """
+def input_encodings(model: nn.Module, images: torch.Tensor, features=None) -> list:
+    """ImageEncodings of a batch of preprocessed square images, each in its own frame (an identity
+    letterbox). ``features`` (a FeatureCache) supplies the frozen visual features when given."""
     from .models import ImageEncoding
     from .models.preprocess import LetterboxTransform
 
@@ -105,8 +102,16 @@ def predict_grasps(model: nn.Module, images: torch.Tensor, instructions: Sequenc
                              "build the dataset with image_size=model.config.input_size")
     visual = features.visual(images) if features is not None else model.encode_visual(images)
     identity = LetterboxTransform((size, size), size, 1.0, (0, 0), (0, 0, size, size))
-    encodings = [ImageEncoding(visual[i], identity) for i in range(len(instructions))]
-    return model.predict_batch(encodings, list(instructions), top_k=top_k)
+    return [ImageEncoding(visual[i], identity) for i in range(len(images))]
+
+
+def predict_grasps(model: nn.Module, images: torch.Tensor, instructions: Sequence[str], top_k: int,
+                   features=None) -> list[list[Grasp]]:
+    """Ranked grasps in the input frame for a batch of preprocessed square images.
+
+    ``features`` (a FeatureCache) supplies the frozen visual features when given.
+    """
+    return model.predict_batch(input_encodings(model, images, features), list(instructions), top_k=top_k)
 
 
 def predict_samples(model: nn.Module, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
