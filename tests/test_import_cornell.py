@@ -116,3 +116,115 @@ def test_same_seed_same_bytes(tmp_path):
         import_dataset("cornell", src, tmp_path / name, seed=1)
     for f in (fmt.MANIFEST, fmt.ANNOTATIONS, fmt.SAMPLES):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes()
+
+
+# ---- reading an imported dataset for training and evaluation ---------------------------------
+def test_reader_task_agnostic_samples_splits_and_instructions(tmp_path):
+    from graspclip.data.reader import TASK_AGNOSTIC_TEMPLATES, iter_samples
+    from graspclip.errors import GraspclipError
+
+    src = make_cornell(tmp_path / "src", with_object_map=True)
+    import_dataset("cornell", src, tmp_path / "ds", seed=0)
+    reader = DatasetReader(tmp_path / "ds")
+    assert reader.imported and reader.splits == {"image_wise": ("train", "test"), "object_wise": ("train", "test")}
+    assert reader.image_size is None and reader.image_shape(0) == CORNELL_SHAPE
+    both = reader.select("image_wise", "train") + reader.select("image_wise", "test")
+    assert sorted(s["id"] for s in both) == list(range(len(CORNELL_IMAGES)))
+    with pytest.raises(GraspclipError, match="unknown split 'scene'.*image_wise, object_wise"):
+        reader.select("scene", "train")
+    with pytest.raises(GraspclipError, match="no 'val' side"):
+        reader.select("image_wise", "val")
+    wordings = {text for _, text in TASK_AGNOSTIC_TEMPLATES}
+    for sample in iter_samples(tmp_path / "ds", "image_wise", "train"):
+        number = int(reader.annotations[sample.scene]["source"]["name"][-4:])
+        assert sample.kind == "task_agnostic" and sample.task is None
+        assert sample.instruction in {w.format(object=CORNELL_OBJECTS[number][1]) for w in wordings}
+        expect = CORNELL_IMAGES[number][0]  # every positive, no negative
+        assert len(sample.grasps) == len(expect)
+        for g, e in zip(sample.grasps, expect):
+            assert abs(g.x - e.x) < 0.5 and abs(g.y - e.y) < 0.5  # the source corners are rounded, one wobbled
+
+
+def test_unnamed_objects_are_called_object(cornell):
+    from graspclip.data.reader import iter_samples
+
+    _, out, _ = cornell  # no z.txt: the category is unknown
+    sample = next(iter(iter_samples(out, "image_wise", "test")))
+    assert sample.instruction.endswith(" object.")
+
+
+def test_dataset_letterboxes_non_square_images_like_predict(cornell):
+    from graspclip.data.dataset import GraspDataset
+    from graspclip.models.preprocess import letterbox
+
+    _, out, _ = cornell
+    size = 224
+    native = GraspDataset(out, "image_wise", "train")
+    boxed = GraspDataset(out, "image_wise", "train", image_size=size, map_size=size // 2, fit="letterbox")
+    a, b = native[0], boxed[0]
+    assert a["image"].shape == (3, *CORNELL_SHAPE) and b["image"].shape == (3, size, size)
+    rgb = (a["image"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+    canvas, transform = letterbox(rgb, size)
+    assert b["letterbox"] == transform and same_pixels(b["image"], canvas)
+    scale = size / CORNELL_SHAPE[1]
+    for g, h in zip(a["grasps"].tolist(), b["grasps"].tolist()):  # one uniform scale, the angle kept
+        assert h[0] == pytest.approx(g[0] * scale) and h[1] == pytest.approx(g[1] * scale + transform.offset[1])
+        assert h[2] == pytest.approx(g[2]) and h[3] == pytest.approx(g[3] * scale)
+        back = transform.to_original(Grasp.from_array(h))
+        assert np.allclose(back.to_array(), g, atol=1e-4)
+    stretched = GraspDataset(out, "image_wise", "train", image_size=size)[0]["grasps"]
+    assert not np.allclose(stretched[:, 2].numpy(), a["grasps"][:, 2].numpy())  # stretching turns grasps
+
+
+def same_pixels(image, canvas) -> bool:
+    return bool(((image.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8) == canvas).all())
+
+
+def test_absent_masks_and_depth_fail_clearly(cornell):
+    from graspclip.data.dataset import GraspDataset
+    from graspclip.errors import DataError, GraspclipError
+
+    _, out, _ = cornell
+    with pytest.raises(GraspclipError, match=r"with_masks=True needs instance.png.*does not exist"):
+        GraspDataset(out, "image_wise", "train", with_masks=True)
+    reader = DatasetReader(out)
+    scene = next(line["scene"] for line in reader.annotations
+                 if line["source"]["name"].endswith(str(CORNELL_WITHOUT_CLOUD)))
+    side = next(s["splits"]["image_wise"] for s in reader.samples if s["scene"] == scene)
+    with pytest.raises(GraspclipError, match="with_depth=True needs depth.png"):
+        GraspDataset(out, "image_wise", side, with_depth=True)
+    with pytest.raises(DataError, match="part.png does not exist"):
+        reader.part_seg(0)
+
+
+def test_cli_verify_stats_show_on_an_imported_set(tmp_path, capsys):
+    import json
+
+    from PIL import Image
+
+    from graspclip.cli import main
+
+    src = make_cornell(tmp_path / "src", with_object_map=True)
+    out = tmp_path / "ds"
+    import_dataset("cornell", src, out, seed=0)
+    assert main(["data", "verify", str(out)]) == 0
+    assert "no split leakage" in capsys.readouterr().out
+    assert main(["data", "stats", str(out), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["source"] == "cornell" and stats["scenes"] == len(CORNELL_IMAGES)
+    assert stats["image_shapes"] == {"640x480": len(CORNELL_IMAGES)}
+    assert stats["samples_by_kind"] == {"task_agnostic": len(CORNELL_IMAGES)}
+    assert stats["grasps"]["negative"] == 2 and set(stats["splits"]) == {"image_wise", "object_wise"}
+    split = stats["splits"]["object_wise"]
+    assert split["train"]["samples"] + split["test"]["samples"] == len(CORNELL_IMAGES)
+    assert main(["data", "stats", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "image_wise" in table and "negative" in table
+    assert main(["data", "show", str(out), "--index", "0", "--out", str(tmp_path / "s.png")]) == 0
+    with Image.open(tmp_path / "s.png") as im:
+        assert im.width > 2 * CORNELL_SHAPE[1]  # the overview and the sample's panel
+    assert main(["data", "sheet", str(out), "--out", str(tmp_path / "sheet.png"), "--count", "2"]) == 0
+    # a corrupt scene file is caught by verify, naming it
+    (out / "scenes" / "000000" / "rgb.png").write_bytes(b"not a png")
+    assert main(["data", "verify", str(out)]) == 1
+    assert "000000/rgb.png" in capsys.readouterr().err

@@ -70,3 +70,29 @@ def test_export_to_cornell_keeps_every_grasp(ocid):
         assert np.allclose(c, g.corners, atol=1e-7)  # Cornell order
     first = json.loads((src / "refer" / "multiple" / "train_expressions.json").read_text())["data"][0]
     assert np.allclose(np.asarray(first["grasps"][0])[[0, 3, 2, 1]], corners[0], atol=1e-7)
+
+
+def test_reader_referring_instructions_and_val_side(ocid):
+    from graspclip.data.dataset import GraspDataset
+    from graspclip.data.reader import iter_samples
+
+    _, out, _ = ocid
+    reader = DatasetReader(out)
+    assert reader.splits["unique"] == ("train", "val", "test")
+    val = list(iter_samples(out, "unique", "val"))
+    assert [s.instruction for s in val] == ["Grab the mug."] and val[0].kind == "referring"
+    assert len(val[0].grasps) == 2 and val[0].template_id == "referring/dataset"
+    item = GraspDataset(out, "multiple", "train", image_size=224, map_size=112, fit="letterbox")[0]
+    assert item["instruction"] in {q for *_, q, _ in OCID_ITEMS} and item["maps"]["quality"].sum() > 0
+
+
+def test_cli_verify_and_stats(ocid, capsys):
+    from graspclip.cli import main
+
+    _, out, _ = ocid
+    assert main(["data", "verify", str(out)]) == 0
+    assert "no split leakage" in capsys.readouterr().out
+    assert main(["data", "stats", str(out), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["splits"]["unique"]["val"] == {"samples": 1, "scenes": 1}
+    assert stats["samples_by_kind"] == {"referring": 4}

@@ -140,11 +140,19 @@ def _sheet(args) -> int:
 
 
 def _verify(args) -> int:
+    from ..data.importers.derive import check_splits
     from ..data.splits import check_leakage
 
     reader = _reader(args.dir)
-    n = reader.verify_all()
-    problems = check_leakage(reader.manifest, reader.annotations, reader.samples)
+    n = reader.verify_all() + reader.verify_extra_files()
+    if reader.imported:
+        # The imported splits' own rules (object groups on one side, declared sides only); every
+        # sample's ground truth must resolve (a referring sample's grasp ids exist).
+        problems = check_splits(reader)
+        for s in reader.samples:
+            reader.ground_truth(s)
+    else:
+        problems = check_leakage(reader.manifest, reader.annotations, reader.samples)
     for p in problems:
         print(f"leakage: {p}", file=sys.stderr)
     if problems:

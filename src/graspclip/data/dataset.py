@@ -11,8 +11,16 @@ Each item is a dict::
     instance     int64 (H, W), object index or -1          (with_masks)
     part         int64 (H, W), ontology part index or -1   (with_masks)
     depth        float32 (1, H, W), metres, 0 = no reading (with_depth)
+    letterbox    the LetterboxTransform from the (augmented) image to the returned one  (fit="letterbox")
 
 Order of operations: read -> augment (native resolution) -> resize to ``image_size`` -> maps.
+
+``fit`` says how an image reaches ``image_size``: ``"stretch"`` resizes each axis on its own (the
+grasps with it, anisotropically if need be); ``"letterbox"`` keeps the aspect ratio and pads to
+the square with the very function the model predicts with
+(:func:`graspclip.models.preprocess.letterbox`), so a non-square image (Cornell's 640 x 480) is
+trained and evaluated in the frame it is predicted in. For a square image both give the same
+pixels and grasps; training and evaluation use ``"letterbox"``.
 """
 
 from __future__ import annotations
@@ -24,10 +32,15 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from ..errors import GraspclipError
 from ..grasp import Grasp
 from ..maps import GraspMapCodec
-from .augment import Augment
+from .augment import DEPTH_FILL, LABEL_FILL, Augment
 from .reader import AUGMENT_STREAM, TEMPLATE_SETS, DatasetReader, check_choice, instruction_rng
+
+FITS = ("stretch", "letterbox")
+MASK_FILES = ("instance.png", "part.png")
+DEPTH_FILE = "depth.png"
 
 
 def _size_pair(size: int | Sequence[int] | None) -> tuple[int, int] | None:
@@ -54,20 +67,30 @@ def _resize(array: np.ndarray, size: tuple[int, int], nearest: bool) -> np.ndarr
     return np.asarray(Image.fromarray(conv, mode).resize((w, h), resample)).astype(array.dtype)
 
 
-class GraspDataset(Dataset):
-    """Samples of ``split`` ("scene", "instance", "category", "category_task"), ``side`` "train"/"test".
+def _letterbox_like(array: np.ndarray, transform, fill) -> np.ndarray:
+    """A label or depth map placed as ``transform`` placed the image: nearest resize, ``fill`` around."""
+    x0, y0, w, h = transform.region
+    out = np.full((transform.input_size, transform.input_size), fill, array.dtype)
+    out[y0:y0 + h, x0:x0 + w] = _resize(array, (h, w), nearest=True)
+    return out
 
-    ``image_size`` resizes images (and grasps); ``map_size`` adds codec target maps; ``templates``
-    "train" or "heldout" picks the instruction templates; ``seed`` fixes instruction and
-    augmentation draws. On the train side call :meth:`set_epoch` each epoch for new instructions
-    and augmentations; the test side always gives the same instruction per sample.
+
+class GraspDataset(Dataset):
+    """Samples of ``split`` ("scene", "instance", "category", "category_task", or an imported
+    dataset's own split names), ``side`` "train" / "test" (imported: also "val").
+
+    ``image_size`` resizes images (and grasps), as ``fit`` says (module docstring); ``map_size``
+    adds codec target maps; ``templates`` "train" or "heldout" picks the instruction templates;
+    ``seed`` fixes instruction and augmentation draws. On the train side call :meth:`set_epoch`
+    each epoch for new instructions and augmentations; other sides always give the same
+    instruction per sample.
     """
 
     def __init__(self, root: str | os.PathLike, split: str = "scene", side: str = "train",
                  image_size: int | Sequence[int] | None = None, map_size: int | Sequence[int] | None = None,
                  codec: GraspMapCodec | None = None, templates: str = "train", seed: int = 0,
                  augment: Augment | None = None, with_masks: bool = False, with_depth: bool = False,
-                 verify: bool = True) -> None:
+                 verify: bool = True, fit: str = "stretch") -> None:
         self.reader = DatasetReader(root, verify=verify)
         self.split, self.side, self.templates, self.seed = split, side, templates, seed
         self.items = self.reader.select(split, side)
@@ -78,6 +101,24 @@ class GraspDataset(Dataset):
         self.with_masks, self.with_depth = with_masks, with_depth
         self.epoch = 0
         check_choice(templates, TEMPLATE_SETS, "template set")
+        check_choice(fit, FITS, "fit")
+        if fit == "letterbox" and self.image_size is not None and self.image_size[0] != self.image_size[1]:
+            raise GraspclipError(f"fit='letterbox' pads to a square; image_size {self.image_size} is not one")
+        self.fit = fit
+        if with_masks:
+            self._require_files(MASK_FILES, "with_masks")
+        if with_depth:
+            self._require_files((DEPTH_FILE,), "with_depth")
+
+    def _require_files(self, names: tuple[str, ...], option: str) -> None:
+        """Imported scenes keep only what their source has: fail now, naming the file, not mid-epoch."""
+        for s in self.items:
+            for name in names:
+                if not self.reader.has_file(s["scene"], name):
+                    raise GraspclipError(
+                        f"{option}=True needs {name} in every scene, but {self.reader.scene_path(s['scene'], name)} "
+                        f"does not exist (the {self.split} split's {self.side} side of {self.reader.root}; "
+                        f"manifest capabilities: {self.reader.manifest.get('capabilities', 'n/a')})")
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = int(epoch)
@@ -102,7 +143,15 @@ class GraspDataset(Dataset):
             image, grasps, labels, depth, draw = self.augment(np.random.default_rng(key), image, grasps, labels, depth)
             applied = draw.to_dict()
         h0, w0 = image.shape[:2]
-        if self.image_size is not None and self.image_size != (h0, w0):
+        transform = None
+        if self.fit == "letterbox" and self.image_size is not None:
+            from ..models.preprocess import letterbox  # the model's own, so training frames match predict's
+
+            image, transform = letterbox(image, self.image_size[0])
+            labels = [_letterbox_like(m, transform, LABEL_FILL) for m in labels]
+            depth = None if depth is None else _letterbox_like(depth, transform, DEPTH_FILL)
+            grasps = [transform.to_input(g) for g in grasps]
+        elif self.image_size is not None and self.image_size != (h0, w0):
             h, w = self.image_size
             image = _resize(image, (h, w), nearest=False)
             labels = [_resize(m, (h, w), nearest=True) for m in labels]
@@ -125,11 +174,14 @@ class GraspDataset(Dataset):
             item["part"] = torch.from_numpy(labels[1].astype(np.int64))
         if self.with_depth:
             item["depth"] = torch.from_numpy(np.array(depth, np.float32))[None]
+        if transform is not None:
+            item["letterbox"] = transform
         return item
 
 
 def collate_grasp_batch(items: Sequence[dict]) -> dict:
-    """Stack images, maps, masks and depth; keep instructions, grasps (varying N) and meta as lists."""
+    """Stack images, maps, masks and depth; keep instructions, grasps (varying N), meta and
+    letterbox transforms as lists."""
     if not items:
         raise ValueError("cannot collate an empty batch")
     batch = {
@@ -138,6 +190,8 @@ def collate_grasp_batch(items: Sequence[dict]) -> dict:
         "grasps": [it["grasps"] for it in items],
         "meta": [it["meta"] for it in items],
     }
+    if "letterbox" in items[0]:
+        batch["letterbox"] = [it["letterbox"] for it in items]
     if "maps" in items[0]:
         batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]}
     for key in ("instance", "part", "depth"):

@@ -1,11 +1,17 @@
-"""Reading a generated dataset without torch: the index, checked scene files, instructions.
+"""Reading a dataset without torch: the index, checked scene files, instructions.
 
-The ground truth of a sample is the union of the valid grasps (visible, collision free, on a part
-the task needs) of its targets: for an object instruction the named object, for a task-only one
-every object in the scene with a valid grasp for the task. Instructions are drawn from the
-ontology's templates when a sample is read, never stored: training draws a fresh one each epoch
-from the training templates, evaluation a fixed one per sample (``seed``), optionally from the
-held-out templates only (``templates="heldout"``).
+Generated datasets (docs/dataset.md): the ground truth of a sample is the union of the valid
+grasps (visible, collision free, on a part the task needs) of its targets: for an object
+instruction the named object, for a task-only one every object in the scene with a valid grasp
+for the task. Instructions are drawn from the ontology's templates when a sample is read, never
+stored: training draws a fresh one each epoch from the training templates, evaluation a fixed one
+per sample (``seed``), optionally from the held-out templates only (``templates="heldout"``).
+
+Imported datasets (docs/importing.md) add two kinds: ``referring`` (the dataset's own sentence,
+ground truth its ``grasp_ids``) and ``task_agnostic`` (ground truth every positive grasp of the
+targets; the instruction is drawn from :data:`TASK_AGNOSTIC_TEMPLATES`, the same draws as above),
+their own split names (:func:`.splits.dataset_splits`, a ``val`` side included), images of any
+size and no part (often no instance) masks.
 """
 
 from __future__ import annotations
@@ -21,11 +27,27 @@ import numpy as np
 from ..errors import DataError, GraspclipError
 from ..grasp import Grasp
 from . import format as fmt
-from .splits import SIDES, SPLITS
+from .importers import store
+from .splits import dataset_splits, is_imported, split_choice_error
 
 TEMPLATE_SETS = ("train", "heldout")
 INSTRUCTION_STREAM = 11  # random streams under the dataset seed (cf. splits.*_STREAM)
 AUGMENT_STREAM = 12
+
+# The instruction of a task-agnostic sample (Cornell, Jacquard: "any grasp of the object is
+# right"). The sentence names no task, so it cannot teach a task the data does not label; it
+# names the object by its category where the dataset gives one (Cornell with z.txt), else
+# "object". Drawn like a template: fresh per epoch in training, fixed per sample in evaluation;
+# there are no held-out wordings, so ``templates="heldout"`` uses the same list.
+TASK_AGNOSTIC_TEMPLATES = (
+    ("task_agnostic/pick_up", "Pick up the {object}."),
+    ("task_agnostic/grasp", "Grasp the {object}."),
+    ("task_agnostic/grab", "Grab the {object}."),
+    ("task_agnostic/take", "Take the {object}."),
+)
+UNNAMED_OBJECT = "object"  # what a task-agnostic instruction calls an object of unknown category
+REFERRING_TEMPLATE_ID = "referring/dataset"  # a referring sample's sentence is the dataset's own
+IMPORTED_KINDS = (store.KIND_TASK_AGNOSTIC, store.KIND_REFERRING)
 
 
 def check_choice(value: str, choices: tuple[str, ...], what: str) -> None:
@@ -40,8 +62,8 @@ class Sample:
     id: int
     scene: int
     scene_id: str
-    kind: str  # "object" | "task_only"
-    task: str
+    kind: str  # "object" | "task_only"; imported datasets also "task_agnostic" | "referring"
+    task: str | None  # None for the imported kinds
     objects: tuple[int, ...]  # target object indices (one for object instructions)
     instance_ids: tuple[str, ...]
     categories: tuple[str, ...]
@@ -60,7 +82,7 @@ class Sample:
 
 
 class DatasetReader:
-    """A generated dataset's index, verified against its manifest; scene files read on demand.
+    """A dataset's index (generated or imported), verified against its manifest; scene files read on demand.
 
     With ``verify`` every file read is checked against the sha256 in the manifest, so a corrupt
     file raises :class:`DataError` naming it rather than training on garbage.
@@ -69,6 +91,7 @@ class DatasetReader:
     def __init__(self, root: str | os.PathLike, verify: bool = True) -> None:
         self.root = Path(root)
         self.verify = verify
+        store.recover(self.root)  # an in-place edit (data label, annotate) cut short: finish or drop it
         self.manifest = fmt.read_manifest(self.root)
         files = self.manifest["files"]
         self.annotations = list(fmt.read_jsonl(self.root / fmt.ANNOTATIONS, files[fmt.ANNOTATIONS]))
@@ -77,6 +100,10 @@ class DatasetReader:
         if [a["scene"] for a in self.annotations] != list(range(len(self.manifest["scenes"]))):
             raise DataError(f"corrupt dataset file {self.root / fmt.ANNOTATIONS}: scenes are not in order 0..n-1")
         self._grasps = [{(t["object"], t["task"]): t["grasps"] for t in a["tasks"]} for a in self.annotations]
+        self.imported = is_imported(self.manifest)
+        self.splits = dataset_splits(self.manifest)  # split name -> its sides
+        # Imported grasp records by id, per scene (referring samples name their ground truth by id).
+        self._records = [{r["id"]: r for r in store.records(a)} for a in self.annotations] if self.imported else None
 
     @cached_property
     def ontology(self):
@@ -85,17 +112,41 @@ class DatasetReader:
         return load_ontology()
 
     @property
-    def image_size(self) -> int:
-        return int(self.manifest["config"]["image_size"])
+    def image_size(self) -> int | None:
+        """The common square side of every image, or None (an imported dataset of other sizes)."""
+        size = self.manifest["config"].get("image_size")
+        return None if size is None else int(size)
+
+    def image_shape(self, scene: int) -> tuple[int, int]:
+        """(H, W) of a scene's images, from the index (no image is read)."""
+        image = self.annotations[scene].get("image")
+        if image is not None:
+            return int(image["height"]), int(image["width"])
+        size = self.image_size
+        if size is None:
+            raise DataError(f"corrupt dataset file {self.root / fmt.ANNOTATIONS}: scene {scene} has no image size")
+        return size, size
+
+    def has_file(self, scene: int, name: str) -> bool:
+        """Whether the manifest lists ``name`` for the scene (imported scenes may lack depth / masks)."""
+        return name in self._scenes[fmt.scene_id(scene)]["sha256"]
 
     # ---- the index ------------------------------------------------------------------------
+    def check_split(self, split: str, side: str | None = None) -> None:
+        problem = split_choice_error(self.splits, split, side, f"dataset {self.root}")
+        if problem:
+            raise GraspclipError(problem)
+
     def select(self, split: str, side: str) -> list[dict]:
-        check_choice(split, SPLITS, "split")
-        check_choice(side, SIDES, "side")
+        self.check_split(split, side)
         return [s for s in self.samples if s["splits"].get(split) == side]
 
     def ground_truth(self, sample: dict) -> list[Grasp]:
-        """The union of the valid grasps of the sample's targets for its task."""
+        """The sample's ground truth: for the generated kinds the union of the valid grasps of its
+        targets for its task; ``referring``: its ``grasp_ids``; ``task_agnostic``: every positive
+        grasp of its targets."""
+        if sample["kind"] in IMPORTED_KINDS:
+            return self._imported_ground_truth(sample)
         table = self._grasps[sample["scene"]]
         out = []
         for o in sample["objects"]:
@@ -107,8 +158,29 @@ class DatasetReader:
             out.extend(Grasp.from_array(r) for r in rows)
         return out
 
+    def _imported_ground_truth(self, sample: dict) -> list[Grasp]:
+        if self._records is None:
+            raise DataError(f"corrupt dataset: sample {sample['id']} in {self.root / fmt.SAMPLES} has the imported "
+                            f"kind {sample['kind']!r}, but the manifest is not an imported dataset's")
+        by_id = self._records[sample["scene"]]
+        if sample["kind"] == store.KIND_REFERRING:
+            missing = [i for i in sample.get("grasp_ids", []) if i not in by_id]
+            if missing:
+                raise DataError(f"corrupt dataset: sample {sample['id']} in {self.root / fmt.SAMPLES} names grasps "
+                                f"{missing[:5]}, absent from scene {sample['scene']}")
+            return [store.record_grasp(by_id[i]) for i in sample.get("grasp_ids", [])]
+        targets = set(sample["objects"])
+        return [store.record_grasp(r) for r in by_id.values() if r["object"] in targets and not r["negative"]]
+
     def instruction(self, sample: dict, rng: np.random.Generator, templates: str = "train") -> tuple[str, str]:
+        """(template id, text): drawn from the ontology's templates, :data:`TASK_AGNOSTIC_TEMPLATES`,
+        or a referring sample's own sentence."""
         check_choice(templates, TEMPLATE_SETS, "template set")
+        if sample["kind"] == store.KIND_REFERRING:
+            return REFERRING_TEMPLATE_ID, str(sample["instruction"])
+        if sample["kind"] == store.KIND_TASK_AGNOSTIC:
+            obj = self.annotations[sample["scene"]]["objects"][sample["objects"][0]]
+            return task_agnostic_instruction(rng, self.object_name(obj["category"]))
         category = None
         if sample["kind"] == "object":
             category = self.annotations[sample["scene"]]["objects"][sample["objects"][0]]["category"]
@@ -123,12 +195,27 @@ class DatasetReader:
                       tuple(o["category"] for o in objs), tuple(self.ground_truth(sample)), template_id, text,
                       self.scene_path(sample["scene"], "rgb.png"))
 
+    def object_name(self, category: str) -> str:
+        """What an instruction calls an object: the ontology's display name, the dataset's class
+        (underscores as spaces), or :data:`UNNAMED_OBJECT` when the dataset names none."""
+        known = self.ontology.categories.get(category)
+        if known is not None:
+            return known.display
+        if category == store.UNKNOWN_CATEGORY:
+            return UNNAMED_OBJECT
+        return category.replace("_", " ")
+
     # ---- scene files ----------------------------------------------------------------------
     def scene_path(self, scene: int, name: str) -> Path:
         return fmt.scene_dir(self.root, scene) / name
 
     def _sha(self, scene: int, name: str) -> str | None:
-        return self._scenes[fmt.scene_id(scene)]["sha256"][name] if self.verify else None
+        listed = self._scenes[fmt.scene_id(scene)]["sha256"]
+        if name not in listed:
+            raise DataError(f"dataset file {self.scene_path(scene, name)} does not exist: scene {scene} of "
+                            f"{self.root} has only {', '.join(sorted(listed))} (imported datasets keep only what "
+                            "their source has)")
+        return listed[name] if self.verify else None
 
     def rgb(self, scene: int) -> np.ndarray:
         return fmt.read_rgb(self.scene_path(scene, "rgb.png"), self._sha(scene, "rgb.png"))
@@ -145,6 +232,14 @@ class DatasetReader:
     def scene_meta(self, scene: int) -> dict:
         return fmt.read_json(self.scene_path(scene, fmt.SCENE_META), self._sha(scene, fmt.SCENE_META))
 
+    def verify_extra_files(self) -> int:
+        """Check the manifest's other files (an import's report) against their sha256; the index
+        files were checked when they were read. Returns the number checked."""
+        extra = {k: v for k, v in self.manifest.get("files", {}).items() if k not in (fmt.ANNOTATIONS, fmt.SAMPLES)}
+        for name, sha in extra.items():
+            fmt.read_bytes(self.root / name, sha)
+        return len(extra)
+
     def verify_all(self) -> int:
         """Check every file of every scene against the manifest; returns the number checked."""
         n = 0
@@ -155,6 +250,12 @@ class DatasetReader:
                     raise DataError(f"corrupt dataset file {path}: its sha256 does not match the manifest")
                 n += 1
         return n
+
+
+def task_agnostic_instruction(rng: np.random.Generator, name: str) -> tuple[str, str]:
+    """One of :data:`TASK_AGNOSTIC_TEMPLATES` for an object called ``name``: (template id, text)."""
+    template_id, text = TASK_AGNOSTIC_TEMPLATES[int(rng.integers(len(TASK_AGNOSTIC_TEMPLATES)))]
+    return template_id, text.format(object=name)
 
 
 def instruction_rng(seed: int, sample_id: int, epoch: int | None = None) -> np.random.Generator:

@@ -8,6 +8,11 @@
 
 Grasp rectangles are drawn in the colour of their part (or task) with dark jaw edges: the two
 short dark edges are where the fingers sit, the coloured edges span the opening.
+
+Imported datasets (no meta.json scene record, often no parts): the overview draws every grasp
+record, positives by part where labelled (else in one colour), negatives in grey; the panels are
+one per dataset sample of the scene (its sentence or task-agnostic instruction and its ground
+truth), then one per labelled task.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ from typing import Sequence
 import numpy as np
 
 from ..grasp import Grasp
-from .reader import DatasetReader
+from .importers import store
+from .reader import DatasetReader, instruction_rng
 
 PART_COLOURS = ((230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48),
                 (145, 30, 180), (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 212))
@@ -32,6 +38,10 @@ CAPTION_LINE_PX = 15
 PANEL_GAP_PX = 4
 MIN_PANEL_PX = 256  # small datasets (64-px test images) are upscaled to stay legible
 LINE_WIDTH = 2
+UNLABELLED_COLOUR = (0, 200, 90)  # an imported positive grasp with no part yet
+NEGATIVE_COLOUR = (150, 150, 150)
+SAMPLE_COLOUR = (230, 25, 75)  # an imported sample's ground truth
+MAX_SAMPLE_PANELS = 15  # an OCID-VLG image may have dozens of sentences; the rest are counted
 
 
 def _font(size: int = FONT_PX):
@@ -69,6 +79,8 @@ def _label_objects(image, reader: DatasetReader, annotation: dict, scale: int) -
 
     draw, font = ImageDraw.Draw(image), _font()
     for obj in annotation["objects"]:
+        if not obj.get("bbox_px"):  # an imported object without a box or positive grasps
+            continue
         x0, y0, x1, y1 = (v * scale for v in obj["bbox_px"])
         if x1 <= x0:  # not visible at all
             continue
@@ -87,6 +99,12 @@ def _draw_grasps(image, grasps: Sequence[Grasp], colour, scale: int) -> None:
 
 def _valid_by_part(reader: DatasetReader, scene: int) -> dict[str, list[Grasp]]:
     """Valid grasps of upright objects, grouped by the part they hold (from meta.json)."""
+    if reader.imported:
+        out: dict[str, list[Grasp]] = {}
+        for rec in store.records(reader.annotations[scene]):
+            if not rec["negative"] and rec.get("part"):
+                out.setdefault(rec["part"], []).append(store.record_grasp(rec))
+        return out
     meta = reader.scene_meta(scene)["scene"]
     out: dict[str, list[Grasp]] = {}
     for obj in meta["objects"]:
@@ -131,12 +149,24 @@ def _fit(draw, text: str, font, width: float) -> str:
     return text + "..."
 
 
+def _unlabelled(reader: DatasetReader, scene: int) -> tuple[list[Grasp], list[Grasp]]:
+    """An imported scene's positive grasps without a part, and its negatives."""
+    if not reader.imported:
+        return [], []
+    recs = store.records(reader.annotations[scene])
+    return ([store.record_grasp(r) for r in recs if not r["negative"] and not r.get("part")],
+            [store.record_grasp(r) for r in recs if r["negative"]])
+
+
 def scene_overview(reader: DatasetReader, scene: int, caption: bool = True):
     """The scene with objects named and all valid grasps coloured by part (with a part legend)."""
     ann = reader.annotations[scene]
     image, scale = _scaled_image(reader, scene)
     by_part = _valid_by_part(reader, scene)
     part_ids = {p: k for k, p in enumerate(reader.ontology.parts)}
+    unlabelled, negatives = _unlabelled(reader, scene)
+    _draw_grasps(image, negatives, NEGATIVE_COLOUR, scale)
+    _draw_grasps(image, unlabelled, UNLABELLED_COLOUR, scale)
     for part in sorted(by_part, key=part_ids.get):
         _draw_grasps(image, by_part[part], PART_COLOURS[part_ids[part] % len(PART_COLOURS)], scale)
     _label_objects(image, reader, ann, scale)
@@ -144,19 +174,46 @@ def scene_overview(reader: DatasetReader, scene: int, caption: bool = True):
         return image
     role = "+".join(ann["test_of"]) or "train only"
     legend = [(p, PART_COLOURS[part_ids[p] % len(PART_COLOURS)]) for p in sorted(by_part, key=part_ids.get)]
-    return _with_caption(image, [f"scene {ann['id']}, {ann['clutter']} clutter, test of: {role}",
-                                 ", ".join(_display(reader, o["category"]) for o in ann["objects"])],
+    legend += [(name, colour) for name, colour, grasps in (("no part", UNLABELLED_COLOUR, unlabelled),
+                                                           ("negative", NEGATIVE_COLOUR, negatives)) if grasps]
+    title = f"scene {ann['id']}, {ann['clutter']} clutter, test of: {role}"
+    if reader.imported:
+        title = f"scene {ann['id']} ({ann.get('source', {}).get('name', '?')}), test in: {role}"
+    return _with_caption(image, [title, ", ".join(_display(reader, o["category"]) for o in ann["objects"])],
                          legend=legend or [("no valid grasp", CAPTION_BG)])
 
 
+def _sample_panels(reader: DatasetReader, scene: int, seed: int) -> list:
+    """One panel per imported sample (referring / task-agnostic) of the scene, with its ground truth."""
+    ann = reader.annotations[scene]
+    samples = [s for s in reader.samples if s["scene"] == scene and s["kind"] not in ("object", "task_only")]
+    panels = []
+    for s in samples[:MAX_SAMPLE_PANELS]:
+        image, scale = _scaled_image(reader, scene)
+        truth = reader.ground_truth(s)
+        _draw_grasps(image, truth, SAMPLE_COLOUR, scale)
+        _label_objects(image, reader, ann, scale)
+        _, text = reader.instruction(s, instruction_rng(seed, s["id"]))
+        sides = ", ".join(f"{k} {v}" for k, v in s["splits"].items())
+        panels.append(_with_caption(image, [f"{s['kind']} sample {s['id']} ({len(truth)} grasps): {sides}",
+                                            f'"{text}"']))
+    if len(samples) > MAX_SAMPLE_PANELS:
+        image, _ = _scaled_image(reader, scene)
+        panels.append(_with_caption(image, [f"{len(samples) - MAX_SAMPLE_PANELS} more samples not shown"]))
+    return panels
+
+
 def scene_panels(reader: DatasetReader, scene: int, columns: int = 4, seed: int = 0):
-    """The overview panel, then one panel per task with its ground-truth grasps in the task's colour."""
+    """The overview panel, (imported datasets) one panel per dataset sample, then one panel per task
+    with its ground-truth grasps in the task's colour."""
     from PIL import Image
 
     ann = reader.annotations[scene]
     ont = reader.ontology
     task_index = {t: k for k, t in enumerate(ont.tasks)}
     panels = [scene_overview(reader, scene)]
+    if reader.imported:
+        panels += _sample_panels(reader, scene, seed)
     by_task: dict[str, list[dict]] = {}
     for t in ann["tasks"]:
         if t["grasps"]:

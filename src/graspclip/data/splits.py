@@ -404,3 +404,29 @@ def check_leakage(manifest: Mapping, annotations: Sequence[Mapping], samples: It
         if unseen:
             problems.append(f"scene split: test scene {k} holds instances never in training: {sorted(unseen)}")
     return problems
+
+
+# ---- which splits a dataset has ---------------------------------------------------------------
+IMPORTED_MARK = "extension"  # manifest key that only imported datasets have (docs/importing.md)
+
+
+def is_imported(manifest: Mapping) -> bool:
+    return IMPORTED_MARK in manifest
+
+
+def dataset_splits(manifest: Mapping) -> dict[str, tuple[str, ...]]:
+    """Split name -> its sides: the four generated splits (train / test), or an imported dataset's
+    own (``manifest["splits"]``, e.g. Cornell's image_wise / object_wise, OCID-VLG's with a val side)."""
+    if is_imported(manifest):
+        return {str(name): tuple(spec["sides"]) for name, spec in manifest.get("splits", {}).items()}
+    return {split: SIDES for split in SPLITS}
+
+
+def split_choice_error(splits: Mapping[str, Sequence[str]], split: str, side: str | None, where: str) -> str | None:
+    """Why (``split``, ``side``) is not in ``splits`` (a :func:`dataset_splits` result), or None."""
+    if split not in splits:
+        names = ", ".join(splits) or "none"
+        return f"unknown split {split!r} for {where}; it has {names}"
+    if side is not None and side not in splits[split]:
+        return f"the {split} split of {where} has no {side!r} side; it has {', '.join(splits[split])}"
+    return None

@@ -1,7 +1,10 @@
 """Dataset statistics: the paper's Table I, plus what the splits and scenes look like.
 
 :func:`summarize` runs once at the end of generation and its result is stored in the manifest
-(``counts``); :func:`dataset_stats` re-reads a dataset and :func:`format_table` prints it.
+(``counts``); :func:`dataset_stats` re-reads a dataset and :func:`format_table` prints it. An
+imported dataset (docs/importing.md) has no Table I (no library, templates or partition): its
+statistics are the source, image sizes, grasps, sample kinds, capabilities and its own splits
+(:func:`imported_stats`), printed by the same :func:`format_table`.
 """
 
 from __future__ import annotations
@@ -12,7 +15,10 @@ from pathlib import Path
 from typing import Iterable
 
 from . import format as fmt
-from .splits import SIDES, SPLITS
+from .splits import SIDES, SPLITS, dataset_splits, is_imported
+
+IMPORTED_SIDE_COLUMNS = ("train", "val", "test")  # the sides any imported split may have, in print order
+MISSING = "-"  # a side the split does not have
 
 
 def _dist(values: list[float]) -> dict:
@@ -52,8 +58,11 @@ def summarize(manifest: dict, annotations: list[dict], samples: Iterable[dict]) 
 
 
 def dataset_stats(root: str | os.PathLike) -> dict:
-    """Table I of a dataset on disk: its library summary, partition sizes and the counts."""
+    """Table I of a dataset on disk: its library summary, partition sizes and the counts
+    (:func:`imported_stats` for an imported dataset)."""
     manifest = fmt.read_manifest(root)
+    if is_imported(manifest):
+        return imported_stats(root)
     annotations = list(fmt.read_jsonl(Path(root) / fmt.ANNOTATIONS, manifest["files"][fmt.ANNOTATIONS]))
     samples = list(fmt.read_jsonl(Path(root) / fmt.SAMPLES, manifest["files"][fmt.SAMPLES]))
     part = manifest["partition"]
@@ -70,8 +79,82 @@ def dataset_stats(root: str | os.PathLike) -> dict:
     }
 
 
+def imported_stats(root: str | os.PathLike) -> dict:
+    """What an imported dataset holds: source, image sizes, objects, grasps, sample kinds, capabilities, splits."""
+    from .reader import DatasetReader
+
+    reader = DatasetReader(root)
+    manifest, annotations, samples = reader.manifest, reader.annotations, reader.samples
+    shapes = Counter(f"{w}x{h}" for h, w in (reader.image_shape(a["scene"]) for a in annotations))
+    records = [r for a in annotations for r in a.get("grasps", [])]
+    positives = Counter((r["object"], a["scene"]) for a in annotations for r in a.get("grasps", []) if not r["negative"])
+    per_object = [positives.get((o["index"], a["scene"]), 0) for a in annotations for o in a["objects"]]
+    n_objects = [len(a["objects"]) for a in annotations]
+    splits = {}
+    for name, sides in dataset_splits(manifest).items():
+        entry: dict = {"rule": manifest["splits"][name].get("rule", ""), "sides": list(sides)}
+        for side in sides:
+            chosen = [s for s in samples if s["splits"].get(name) == side]
+            entry[side] = {"samples": len(chosen), "scenes": len({s["scene"] for s in chosen})}
+        splits[name] = entry
+    return {
+        "root": str(root),
+        "format_version": manifest["format_version"],
+        "generator_version": manifest["generator_version"],
+        "extension": manifest["extension"],
+        "source": manifest.get("source", {}).get("dataset"),
+        "seed": manifest["seed"],
+        "image_size": manifest["config"].get("image_size"),
+        "image_shapes": dict(sorted(shapes.items())),
+        "capabilities": manifest.get("capabilities", {}),
+        "library": manifest.get("library", {}),
+        "scenes": len(annotations),
+        "samples": len(samples),
+        "samples_by_kind": dict(sorted(Counter(s["kind"] for s in samples).items())),
+        "samples_without_ground_truth": sum(not reader.ground_truth(s) for s in samples),
+        "objects_per_scene": {**_dist(n_objects), "histogram": {str(k): v for k, v in sorted(Counter(n_objects).items())}},
+        "clutter": dict(sorted(Counter(a["clutter"] for a in annotations).items())),
+        "instances_in_scenes": len({o["instance_id"] for a in annotations for o in a["objects"]}),
+        "categories_in_scenes": len({o["category"] for a in annotations for o in a["objects"]}),
+        "grasps": {"positive": sum(not r["negative"] for r in records), "negative": sum(r["negative"] for r in records),
+                   "with_tasks": sum(bool(r["tasks"]) for r in records), "positive_per_object": _dist(per_object)},
+        "splits": splits,
+    }
+
+
+def _format_imported(stats: dict) -> str:
+    caps = stats["capabilities"]
+    g, per = stats["grasps"], stats["grasps"]["positive_per_object"]
+    ops = stats["objects_per_scene"]
+    rows = [
+        ("Source", f"{stats['source']} ({stats['generator_version']}), seed {stats['seed']}"),
+        ("Images", f"{stats['scenes']} ({', '.join(f'{k} px: {v}' for k, v in stats['image_shapes'].items())})"),
+        ("Objects", f"{sum(int(k) * v for k, v in ops['histogram'].items())} ({stats['instances_in_scenes']} instances, "
+                    f"{stats['categories_in_scenes']} categories), {ops['min']}-{ops['max']} per image"),
+        ("Grasps", f"{g['positive']} positive, {g['negative']} negative, {g['with_tasks']} with task labels; "
+                   f"{per['min']}-{per['max']} positive per object (mean {per['mean']:.1f})"),
+        ("Samples", f"{stats['samples']}: " + ", ".join(f"{k} {v}" for k, v in stats["samples_by_kind"].items())
+         + (f"; {stats['samples_without_ground_truth']} without ground truth"
+            if stats["samples_without_ground_truth"] else "")),
+        ("Has", ", ".join(k for k, v in caps.items() if v) or "nothing"),
+        ("Lacks", ", ".join(k for k, v in caps.items() if not v) or "nothing"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{width}}  {v}" for k, v in rows]
+    name_w = max([len("split")] + [len(n) for n in stats["splits"]]) + 2
+    lines += ["", f"{'split':<{name_w}}" + "".join(f"{side + ' scenes/samples':>22}" for side in IMPORTED_SIDE_COLUMNS)
+              + "  rule"]
+    for name, e in stats["splits"].items():
+        cells = [f"{e[side]['scenes']}/{e[side]['samples']}" if side in e else MISSING for side in IMPORTED_SIDE_COLUMNS]
+        lines.append(f"{name:<{name_w}}" + "".join(f"{c:>22}" for c in cells) + f"  {e['rule']}")
+    return "\n".join(lines)
+
+
 def format_table(stats: dict) -> str:
-    """A plain-text Table I (the paper's parameters) followed by split and scene counts."""
+    """A plain-text Table I (the paper's parameters) followed by split and scene counts; for an
+    imported dataset its source, grasps, capabilities and splits."""
+    if "extension" in stats:
+        return _format_imported(stats)
     lib, held = stats["library"], stats["heldout"]
     gpi = lib["grasps_per_instance"]
     grasps = f"{gpi['min']} per instance" if gpi["min"] == gpi["max"] else \
