@@ -4,6 +4,12 @@ Options come from, in increasing priority: TrainConfig's defaults; ``--config FI
 YAML) or else, when RUN already holds a run, RUN/config.json; the flags given. So the same command
 again, or just ``graspclip train --out RUN``, resumes an interrupted run; a flag that contradicts
 the run's config is refused. Distributed: ``torchrun --nproc_per_node N -m graspclip.train ...``.
+
+Fine-tuning on an imported dataset (docs/importing.md), keeping the task-oriented skills by mixing
+generated samples into every epoch::
+
+    graspclip train --init src/graspclip/assets/model --data data/cornell --split image_wise \
+        --mix-data data/main --mix-ratio 0.3 --out runs/cornell
 """
 
 from __future__ import annotations
@@ -31,10 +37,19 @@ def _option(text: str) -> tuple[str, object]:
 def configure(parser: argparse.ArgumentParser) -> None:
     from ..data.splits import SPLITS  # light: no torch
 
+    generated = ", ".join(SPLITS)
     parser.add_argument("--config", metavar="FILE", help="training options as JSON or YAML (flags override it)")
     g = parser.add_argument_group("data and run")
-    g.add_argument("--data", metavar="DIR", default=S, help="dataset directory (graspclip data generate)")
-    g.add_argument("--split", choices=SPLITS, default=S, help="generalisation split (default scene)")
+    g.add_argument("--data", metavar="DIR", default=S,
+                   help="dataset directory (graspclip data generate, or data import)")
+    g.add_argument("--split", metavar="NAME", default=S,
+                   help=f"split: {generated} (default scene), or an imported dataset's own (image_wise, ...)")
+    g.add_argument("--mix-data", dest="mix_data", metavar="DIR", default=S,
+                   help="a second (generated) dataset whose training samples are mixed into every epoch")
+    g.add_argument("--mix-ratio", dest="mix_ratio", type=float, default=S, metavar="R",
+                   help="share of each epoch's samples taken from --mix-data, in (0, 1)")
+    g.add_argument("--mix-split", dest="mix_split", metavar="NAME", default=S,
+                   help="the --mix-data split whose train side is mixed in (default scene)")
     g.add_argument("--out", metavar="RUN", default=S, help="run directory; an existing run is resumed")
     g.add_argument("--templates", choices=("train", "heldout"), default=S, help="instruction templates to train on")
     g.add_argument("--augment", action="store_true", default=S, help="flip / rotate / shift / colour jitter")

@@ -12,6 +12,7 @@ from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED
 from .checkpoint import fresh_directory, replace_directory
 from .config import TrainConfig
+from .sampler import MixedDataset
 
 TRAINING_INFO_FILE = "training.json"  # written beside a saved model: which step, which validation
 
@@ -45,14 +46,24 @@ def build_model(cfg: TrainConfig) -> nn.Module:
 
 
 def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
+    """The split's ``side``, letterboxed to the model's input as ``predict`` does; on the train
+    side with ``mix_data``, the share ``mix_ratio`` of each epoch drawn from that dataset's
+    ``mix_split`` train side (:class:`MixedDataset`)."""
     from ..data.augment import Augment
     from ..data.dataset import GraspDataset
 
     train = side == "train"
-    return GraspDataset(cfg.data, cfg.split, side=side, image_size=model.config.input_size,
-                        map_size=model.config.map_size if train else None, codec=model.codec,
-                        templates=cfg.templates if train else "train", seed=cfg.seed if train else EVAL_SEED,
-                        augment=Augment() if (train and cfg.augment) else None)
+
+    def grasp_dataset(root: str, split: str) -> GraspDataset:
+        return GraspDataset(root, split, side=side, image_size=model.config.input_size,
+                            map_size=model.config.map_size if train else None, codec=model.codec,
+                            templates=cfg.templates if train else "train", seed=cfg.seed if train else EVAL_SEED,
+                            augment=Augment() if (train and cfg.augment) else None, fit="letterbox")
+
+    primary = grasp_dataset(cfg.data, cfg.split)
+    if not (train and cfg.mix_data):
+        return primary
+    return MixedDataset(primary, grasp_dataset(cfg.mix_data, cfg.mix_split), cfg.mix_ratio, cfg.seed)
 
 
 def save_model(model: nn.Module, directory: Path, info: dict) -> None:

@@ -9,6 +9,12 @@ different experiment.
 Model fields (``preset``, ``encoder``, ``encoder_options``, ``fusion``) default to ``None``: the
 model's own default (the cpu preset, the offline encoder, COG + FAG), or with ``init`` the saved
 model's values; an explicit value that contradicts the ``init`` model is an error.
+
+Fine-tuning on imported data (docs/importing.md): ``split`` may name the dataset's own splits
+(Cornell's ``image_wise``, ...); ``mix_data`` / ``mix_split`` / ``mix_ratio`` mix the train side
+of a second dataset (a generated one, to keep the task-oriented skills) into every epoch, as the
+share ``mix_ratio`` of its samples (:class:`graspclip.train.sampler.MixedDataset`). They change
+the weights, so a resume with another ratio is refused.
 """
 
 from __future__ import annotations
@@ -31,9 +37,11 @@ DEFAULT_CHECKPOINT_EVERY = 200
 TEMPLATE_SETS = ("train", "heldout")
 DEVICES = ("auto", "cpu", "cuda")
 
+DEFAULT_MIX_SPLIT = "scene"  # a generated dataset's split whose train side is mixed in
+
 RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "eval_every", "eval_samples", "log_every",
                             "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
-_PATH_FIELDS = ("data", "out", "init", "cache")
+_PATH_FIELDS = ("data", "out", "init", "cache", "mix_data")
 
 
 @dataclass
@@ -46,6 +54,9 @@ class TrainConfig:
     encoder_options: dict | None = None
     fusion: tuple[str, ...] | None = None
     init: str | None = None  # a saved model (save_pretrained directory) to fine-tune
+    mix_data: str | None = None  # a second dataset whose training samples are mixed in (fine-tuning)
+    mix_split: str = DEFAULT_MIX_SPLIT  # its split whose train side is used
+    mix_ratio: float = 0.0  # share of each epoch's samples drawn from mix_data, in [0, 1)
     epochs: int | None = None
     steps: int | None = None  # optimizer steps in all; overrides epochs
     batch_size: int = PAPER_BATCH_SIZE  # per process; the global batch is batch_size x world size
@@ -73,7 +84,6 @@ class TrainConfig:
     def validate(self, need_data: bool = True) -> "TrainConfig":
         """Raise a GraspclipError naming the first bad option; ``need_data=False`` when the caller
         passes a dataset object instead of a directory."""
-        from ..data.splits import SPLITS
 
         def fail(msg: str):
             raise GraspclipError(f"invalid training config: {msg}")
@@ -82,8 +92,24 @@ class TrainConfig:
             fail("no dataset given (--data DIR)")
         if not self.out:
             fail("no run directory given (--out RUN)")
-        if self.split not in SPLITS:
-            fail(f"unknown split {self.split!r}; choose one of {', '.join(SPLITS)}")
+        problem = _split_problem(self.data, self.split, "--data", "--split")
+        if problem:
+            fail(problem)
+        if not (isinstance(self.mix_ratio, (int, float)) and 0.0 <= self.mix_ratio < 1.0):
+            fail(f"mix_ratio (--mix-ratio) must be in [0, 1), got {self.mix_ratio!r}")
+        if self.mix_ratio > 0 and not self.mix_data:
+            fail(f"mix_ratio {self.mix_ratio} needs a dataset to mix in (--mix-data DIR)")
+        if self.mix_data:
+            from ..data.format import MANIFEST
+
+            if not self.mix_ratio > 0:
+                fail(f"--mix-data {self.mix_data} needs --mix-ratio R in (0, 1): the share of generated samples")
+            if not (Path(self.mix_data) / MANIFEST).is_file():
+                fail(f"--mix-data {self.mix_data} is not a dataset (no {MANIFEST}); "
+                     "make one with `graspclip data generate`")
+            problem = _split_problem(self.mix_data, self.mix_split, "--mix-data", "--mix-split")
+            if problem:
+                fail(problem)
         if self.templates not in TEMPLATE_SETS:
             fail(f"unknown template set {self.templates!r}; choose one of {', '.join(TEMPLATE_SETS)}")
         if self.device not in DEVICES:
@@ -164,3 +190,20 @@ class TrainConfig:
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
+
+
+def _split_problem(data: str | None, split: str, data_flag: str, split_flag: str) -> str | None:
+    """Why ``split`` is not a split of the dataset ``data`` (its own names when it is imported; the
+    generated ones when the dataset cannot be read yet), or None."""
+    from ..data.format import MANIFEST
+    from ..data.splits import SPLITS, dataset_splits, split_choice_error
+
+    splits = {name: () for name in SPLITS}
+    if data and (Path(data) / MANIFEST).is_file():
+        try:
+            manifest = json.loads((Path(data) / MANIFEST).read_text(encoding="utf-8"))
+            splits = dataset_splits(manifest)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass  # a broken manifest is reported, naming its file, when the dataset is opened
+    problem = split_choice_error(splits, split, None, f"{data_flag} {data}" if data else "a generated dataset")
+    return f"{split_flag}: {problem}" if problem else None
