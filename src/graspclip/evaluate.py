@@ -1,12 +1,22 @@
 """Evaluation on one split side with the field's metric: top-1 success and J@k, with Wilson intervals.
 
-Predictions and ground truth live in the same frame: the dataset resizes each scene to the
-model's square input, and its ground-truth grasps with it; predictions are decoded in that input
-frame (an identity letterbox), so nothing is rescaled between the two.
+Predictions and ground truth live in the same frame: the dataset letterboxes each scene to the
+model's square input as ``predict`` does (for a square scene: a plain resize), and its
+ground-truth grasps with it; predictions are decoded in that input frame, never on the padding
+of a non-square image, so nothing is rescaled between the two. The exact polygon IoU does not
+change under the letterbox's uniform scale, so this is also the score in the image's own pixels.
+
+GR-ConvNet-comparable numbers (``report.pixel``, on by default for imported datasets): the same
+success test ("angle within 30 deg and IoU > 0.25 against any ground-truth rectangle") the way
+GR-ConvNet computes it on Cornell / Jacquard: IoU of rasterised masks (a pixel counts when its
+centre is inside, one sample per pixel) in the image's own pixel frame (predictions and ground
+truth mapped back through the letterbox), with the predicted rectangle's jaw size set to half its
+opening, as GR-ConvNet draws its predictions.
 
 Evaluation reads the test side. The training side is only read when asked for by name
 (``side="train"``), and the report then says so; a dataset object passed in must be of the side
 asked for, so a training dataset cannot be evaluated as if it were the test set by mistake.
+Imported splits may also have a ``val`` side.
 """
 
 from __future__ import annotations
@@ -23,16 +33,24 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset, Subset
 
 from .errors import GraspclipError
-from .grasp import Grasp
-from .metrics import SuccessRate, grasp_success, success_rate, top_k_success
+from .grasp import Grasp, angle_difference
+from .metrics import (ANGLE_TOLERANCE_DEG, IOU_THRESHOLD, SuccessRate, grasp_success, success_rate,
+                      top_k_success)
 
 DEFAULT_TOP_K = 5  # CROG / OCID-VLG report J@1 and J@5
 EVAL_BATCH_SIZE = 8
 EVAL_SEED = 0  # fixes each test sample's instruction; the same for every run, so runs compare
-SIDES = ("train", "test")
-# Breakdown name -> meta key. Categories only for object instructions: a task-only sample's
-# "target category" is just the first of several valid objects.
+SIDES = ("train", "val", "test")  # val: imported splits only (OCID-VLG)
+GENERATED_SIDES = ("train", "test")  # the sides of a dataset that names no splits of its own
+# Breakdown name -> meta key. Categories only for single-target instructions: a task-only
+# sample's "target category" is just the first of several valid objects.
 BREAKDOWNS = {"kind": "kind", "task": "task", "category": "target_category"}
+SINGLE_TARGET_KINDS = ("object", "referring", "task_agnostic")
+GRCONVNET_SUPERSAMPLE = 1  # GR-ConvNet rasterises one sample per pixel (graspclip.grasp.Grasp.pixel_iou)
+GRCONVNET_JAW_RATIO = 0.5  # GR-ConvNet's predicted rectangle: jaw size = opening / 2
+PIXEL_PROTOCOL = {"iou": "pixel masks, one sample per pixel", "frame": "the image's own pixels",
+                  "predicted_jaw": "opening / 2", "angle_tolerance_deg": ANGLE_TOLERANCE_DEG,
+                  "iou_threshold": IOU_THRESHOLD}
 
 
 @dataclass(frozen=True)
@@ -45,6 +63,9 @@ class EvalReport:
     success: SuccessRate  # top-1
     j_at_k: SuccessRate  # any of the top-k
     breakdown: dict[str, dict[str, SuccessRate]]  # "kind" / "task" / "category" -> value -> top-1 rate
+    # GR-ConvNet-comparable "success" and "j_at_k" (module docstring), or None when not computed.
+    pixel: dict[str, SuccessRate] | None = None
+    pixel_frame: str | None = None  # "original" (through the letterbox) or "input" (no transform known)
 
     def to_dict(self) -> dict:
         def rate(r: SuccessRate) -> dict:
@@ -54,15 +75,28 @@ class EvalReport:
             return {"successes": r.successes, "n": r.n, "rate": num(r.rate), "ci_low": num(r.ci_low),
                     "ci_high": num(r.ci_high)}
 
-        return {"split": self.split, "side": self.side, "templates": self.templates, "top_k": self.top_k,
-                "n": self.n, "success": rate(self.success), f"j_at_{self.top_k}": rate(self.j_at_k),
-                "breakdown": {k: {v: rate(r) for v, r in group.items()} for k, group in self.breakdown.items()}}
+        out = {"split": self.split, "side": self.side, "templates": self.templates, "top_k": self.top_k,
+               "n": self.n, "success": rate(self.success), f"j_at_{self.top_k}": rate(self.j_at_k),
+               "breakdown": {k: {v: rate(r) for v, r in group.items()} for k, group in self.breakdown.items()}}
+        if self.pixel is not None:
+            out["grconvnet"] = {"success": rate(self.pixel["success"]),
+                                f"j_at_{self.top_k}": rate(self.pixel["j_at_k"]),
+                                "protocol": {**PIXEL_PROTOCOL, "frame": self._frame_text()}}
+        return out
+
+    def _frame_text(self) -> str:
+        return PIXEL_PROTOCOL["frame"] if self.pixel_frame == "original" else "the model's input (no letterbox known)"
 
     def format(self) -> str:
         lines = [f"split {self.split}, {self.side} side, {self.templates} templates: {self.n} samples"]
-        if self.side != "test":
+        if self.side == "train":
             lines.append("NOTE: these are TRAINING samples (--side train); this is not a generalisation result")
+        elif self.side == "val":
+            lines.append("NOTE: the validation side (--side val), not the test side")
         lines += [f"  top-1 success  {self.success}", f"  J@{self.top_k:<12} {self.j_at_k}"]
+        if self.pixel is not None:
+            lines += [f"  GR-ConvNet-comparable (pixel IoU in {self._frame_text()}, predicted jaw = opening / 2):",
+                      f"    top-1 success  {self.pixel['success']}", f"    J@{self.top_k:<12} {self.pixel['j_at_k']}"]
         for name, group in self.breakdown.items():
             lines.append(f"  by {name}:")
             width = max((len(v) for v in group), default=0)
@@ -75,7 +109,11 @@ def _open_dataset(model: nn.Module, data, split: str, side: str, templates: str,
         from .data.dataset import GraspDataset
 
         return GraspDataset(data, split, side=side, image_size=model.config.input_size, templates=templates,
-                            seed=seed)
+                            seed=seed, fit="letterbox")
+    reader = getattr(data, "reader", None)
+    sides = reader.splits.get(split, GENERATED_SIDES) if hasattr(reader, "splits") else GENERATED_SIDES
+    if side not in sides:
+        raise GraspclipError(f"unknown side {side!r} for the {split} split; choose one of {', '.join(sides)}")
     for name, wanted in (("side", side), ("split", split), ("templates", templates)):
         have = getattr(data, name, wanted)
         if have != wanted:
@@ -90,9 +128,11 @@ def evenly_spaced(n: int, limit: int | None) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, limit).round().astype(int).tolist()))
 
 
-def input_encodings(model: nn.Module, images: torch.Tensor, features=None) -> list:
+def input_encodings(model: nn.Module, images: torch.Tensor, features=None, letterboxes: Sequence | None = None) -> list:
     """ImageEncodings of a batch of preprocessed square images, each in its own frame (an identity
-    letterbox). ``features`` (a FeatureCache) supplies the frozen visual features when given."""
+    letterbox). ``features`` (a FeatureCache) supplies the frozen visual features when given;
+    ``letterboxes`` (the dataset's, ``batch["letterbox"]``) mark where each image lies in its
+    input, so that no grasp is placed on the padding of a non-square image."""
     from .models import ImageEncoding
     from .models.preprocess import LetterboxTransform
 
@@ -101,17 +141,22 @@ def input_encodings(model: nn.Module, images: torch.Tensor, features=None) -> li
         raise GraspclipError(f"images are {tuple(images.shape[1:])}, the model takes (3, {size}, {size}); "
                              "build the dataset with image_size=model.config.input_size")
     visual = features.visual(images) if features is not None else model.encode_visual(images)
-    identity = LetterboxTransform((size, size), size, 1.0, (0, 0), (0, 0, size, size))
-    return [ImageEncoding(visual[i], identity) for i in range(len(images))]
+    whole = (0, 0, size, size)
+    regions = [t.region for t in letterboxes] if letterboxes is not None else [whole] * len(images)
+    # Input frame in and out (scale 1, no shift); only the valid region differs per image.
+    return [ImageEncoding(visual[i], LetterboxTransform((size, size), size, 1.0, (0, 0), regions[i]))
+            for i in range(len(images))]
 
 
 def predict_grasps(model: nn.Module, images: torch.Tensor, instructions: Sequence[str], top_k: int,
-                   features=None) -> list[list[Grasp]]:
+                   features=None, letterboxes: Sequence | None = None) -> list[list[Grasp]]:
     """Ranked grasps in the input frame for a batch of preprocessed square images.
 
-    ``features`` (a FeatureCache) supplies the frozen visual features when given.
+    ``features`` (a FeatureCache) supplies the frozen visual features when given; ``letterboxes``
+    as for :func:`input_encodings`.
     """
-    return model.predict_batch(input_encodings(model, images, features), list(instructions), top_k=top_k)
+    encodings = input_encodings(model, images, features, letterboxes)
+    return model.predict_batch(encodings, list(instructions), top_k=top_k)
 
 
 def predict_samples(model: nn.Module, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
@@ -120,15 +165,40 @@ def predict_samples(model: nn.Module, batch: dict, top_k: int, features=None) ->
     OG+TAG baseline's instance masks), else :func:`predict_grasps` on the images and instructions."""
     if hasattr(model, "predict_samples"):
         return model.predict_samples(batch, top_k, features=features)
-    return predict_grasps(model, batch["image"], batch["instruction"], top_k, features)
+    return predict_grasps(model, batch["image"], batch["instruction"], top_k, features, batch.get("letterbox"))
+
+
+def grconvnet_success(pred: Grasp, gts: Sequence[Grasp], shape: tuple[int, int]) -> bool:
+    """GR-ConvNet's test on an image of ``shape`` (H, W): some ground truth within the angle
+    tolerance whose pixel IoU with ``pred`` (jaw = opening / 2) exceeds the threshold."""
+    from dataclasses import replace
+
+    rect = replace(pred, height=pred.width * GRCONVNET_JAW_RATIO)
+    tol = math.radians(ANGLE_TOLERANCE_DEG)
+    reach = math.hypot(rect.width, rect.height) / 2
+    for gt in gts:
+        if angle_difference(rect.theta, gt.theta) >= tol:
+            continue
+        if math.hypot(rect.x - gt.x, rect.y - gt.y) > reach + math.hypot(gt.width, gt.height) / 2:
+            continue  # disjoint rectangles share no pixel: skip the rasterisation
+        if rect.pixel_iou(gt, shape, supersample=GRCONVNET_SUPERSAMPLE) > IOU_THRESHOLD:
+            return True
+    return False
+
+
+def _imported(dataset) -> bool:
+    return bool(getattr(getattr(dataset, "reader", None), "imported", False))
 
 
 def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", templates: str = "train",
              top_k: int = DEFAULT_TOP_K, seed: int = EVAL_SEED, batch_size: int = EVAL_BATCH_SIZE,
-             max_samples: int | None = None, features=None, progress: bool = False) -> EvalReport:
+             max_samples: int | None = None, features=None, progress: bool = False,
+             pixel_iou: bool | None = None) -> EvalReport:
     """Top-1 success and J@``top_k`` of ``model`` on ``data`` (a dataset directory or a GraspDataset).
 
     ``max_samples`` evaluates that many evenly spaced samples (quick validation during training).
+    ``pixel_iou`` adds the GR-ConvNet-comparable numbers (module docstring); None: for imported
+    datasets only.
     """
     if side not in SIDES:
         raise GraspclipError(f"unknown side {side!r}; choose one of {', '.join(SIDES)}")
@@ -137,10 +207,14 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
     from .data.dataset import collate_grasp_batch
 
     dataset = _open_dataset(model, data, split, side, templates, seed)
+    pixel_iou = _imported(dataset) if pixel_iou is None else pixel_iou
     subset = Subset(dataset, evenly_spaced(len(dataset), max_samples))
     loader = DataLoader(subset, batch_size=batch_size, shuffle=False, collate_fn=collate_grasp_batch)
     top1: list[bool] = []
     any_k: list[bool] = []
+    pixel_top1: list[bool] = []
+    pixel_any_k: list[bool] = []
+    frame = None
     groups: dict[str, dict[str, list[bool]]] = {name: defaultdict(list) for name in BREAKDOWNS}
     was_training = model.training
     model.eval()
@@ -149,17 +223,31 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
 
         for batch in tqdm(loader, desc="evaluate", unit="batch", disable=not progress, leave=False):
             preds = predict_samples(model, batch, top_k, features)
-            for ranked, gt_rows, meta in zip(preds, batch["grasps"], batch["meta"]):
+            letterboxes = batch.get("letterbox")
+            for i, (ranked, gt_rows, meta) in enumerate(zip(preds, batch["grasps"], batch["meta"])):
                 gts = [Grasp.from_array(r) for r in gt_rows.tolist()]
                 ok = bool(ranked) and grasp_success(ranked[0], gts)
                 top1.append(ok)
                 any_k.append(bool(ranked) and top_k_success(ranked, gts, k=top_k))
+                if pixel_iou:
+                    if letterboxes is not None:  # back to the image's own pixels
+                        t, frame = letterboxes[i], "original"
+                        ranked_px, gts_px = [t.to_original(g) for g in ranked], [t.to_original(g) for g in gts]
+                        shape = t.original_size
+                    else:
+                        size = model.config.input_size
+                        ranked_px, gts_px, shape, frame = ranked, gts, (size, size), "input"
+                    hits = [grconvnet_success(g, gts_px, shape) for g in ranked_px[:top_k]]
+                    pixel_top1.append(bool(hits) and hits[0])
+                    pixel_any_k.append(any(hits))
                 for name, key in BREAKDOWNS.items():
-                    if name == "category" and meta.get("kind") != "object":
+                    if name == "category" and meta.get("kind") not in SINGLE_TARGET_KINDS:
                         continue
                     if meta.get(key) is not None:
                         groups[name][str(meta[key])].append(ok)
     finally:
         model.train(was_training)
     breakdown = {name: {v: success_rate(o) for v, o in g.items()} for name, g in groups.items() if g}
-    return EvalReport(split, side, templates, top_k, len(top1), success_rate(top1), success_rate(any_k), breakdown)
+    pixel = {"success": success_rate(pixel_top1), "j_at_k": success_rate(pixel_any_k)} if pixel_iou else None
+    return EvalReport(split, side, templates, top_k, len(top1), success_rate(top1), success_rate(any_k), breakdown,
+                      pixel, frame if pixel_iou else None)

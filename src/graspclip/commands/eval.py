@@ -3,7 +3,10 @@
     graspclip eval --model RUN/best --data DIR --split scene [--templates heldout] [--json]
 
 Top-1 success (angle within 30 deg, Jaccard > 0.25 with some ground-truth grasp) and J@k, each
-with a 95 % Wilson interval, and per kind / task / category. The test side unless ``--side train``.
+with a 95 % Wilson interval, and per kind / task / category. The test side unless ``--side train``
+(or ``val``, where an imported split has one). On imported datasets (Cornell, Jacquard, OCID-VLG:
+``--split image_wise`` ...) also the GR-ConvNet-comparable pixel-IoU success (docs/importing.md);
+``--pixel-iou`` / ``--no-pixel-iou`` force it on or off.
 """
 
 from __future__ import annotations
@@ -20,9 +23,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--model", metavar="DIR", help="a saved model (e.g. RUN/best); default the shipped one")
     parser.add_argument("--data", metavar="DIR", help="dataset directory")
-    parser.add_argument("--split", choices=SPLITS, default="scene")
-    parser.add_argument("--side", choices=("test", "train"), default="test",
-                        help="test (default); train only to check fitting, and the report says so")
+    parser.add_argument("--split", metavar="NAME", default="scene",
+                        help=f"{', '.join(SPLITS)} (default scene), or an imported dataset's own (image_wise, ...)")
+    parser.add_argument("--side", choices=("test", "val", "train"), default="test",
+                        help="test (default); val where an imported split has one; train only to check fitting, "
+                             "and the report says so")
+    parser.add_argument("--pixel-iou", dest="pixel_iou", action=argparse.BooleanOptionalAction, default=None,
+                        help="also report GR-ConvNet-comparable pixel-IoU success (default: on imported datasets)")
     parser.add_argument("--templates", choices=("train", "heldout"), default="train",
                         help="instruction templates: those seen in training, or the held-out ones")
     parser.add_argument("--top-k", dest="top_k", type=int, default=5, help="k of J@k (default 5)")
@@ -50,6 +57,6 @@ def run(args: argparse.Namespace) -> int:
     features = FeatureCache(model, args.cache) if args.use_cache else None
     report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,
                       seed=args.seed, batch_size=args.batch_size, max_samples=args.limit, features=features,
-                      progress=not args.json)
+                      progress=not args.json, pixel_iou=args.pixel_iou)
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.format())
     return 0
