@@ -199,11 +199,14 @@ def _split_problem(data: str | None, split: str, data_flag: str, split_flag: str
     from ..data.splits import SPLITS, dataset_splits, split_choice_error
 
     splits = {name: () for name in SPLITS}
+    readable = False
     if data and (Path(data) / MANIFEST).is_file():
         try:
             manifest = json.loads((Path(data) / MANIFEST).read_text(encoding="utf-8"))
-            splits = dataset_splits(manifest)
+            splits, readable = dataset_splits(manifest), True
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             pass  # a broken manifest is reported, naming its file, when the dataset is opened
     problem = split_choice_error(splits, split, None, f"{data_flag} {data}" if data else "a generated dataset")
+    if problem and data and not readable:
+        problem += f" (and {data_flag} {data} has no readable {MANIFEST}, so its own split names are unknown)"
     return f"{split_flag}: {problem}" if problem else None
