@@ -220,3 +220,41 @@ def test_load_errors(offline, tmp_path, monkeypatch):
     (tmp_path / "cog_fag" / "config.json").write_text(json.dumps(cfg))
     with pytest.raises(GraspclipError, match="does not fit"):
         GraspCLIP.from_pretrained(tmp_path / "cog_fag", encoder=offline)
+
+
+# ---- language scale (the bug that made a trained model ignore the instruction) -----------------
+def _gate(model, text):
+    gate = model.fusion.coarse.grounding
+    with torch.no_grad():
+        return gate.proj(gate.norm(text.sentence))
+
+
+def test_the_sentence_gate_starts_at_unit_scale_and_differs_between_instructions(offline, features):
+    """MiniLM's sentence is L2-normalised: projected raw, COG multiplies v_high by ~0.04 and the
+    network learns from the un-gated skip map instead. With text_norm (the presets) it starts
+    near unit scale, and two instructions give clearly different gates."""
+    text = features[1]
+    normed, raw = _gate(small_model(offline), text), _gate(small_model(offline, text_norm=False), text)
+    assert normed.abs().mean() > 0.3 > 0.1 > raw.abs().mean()
+    assert (normed[0] - normed[1]).norm() / normed[0].norm() > 0.3
+
+
+def test_configs_saved_before_text_norm_load_without_it(offline):
+    old = ModelConfig.from_preset("cpu", **SMALL).to_dict()
+    del old["text_norm"]
+    cfg = ModelConfig.from_dict(old)
+    assert cfg.text_norm is False and ModelConfig.from_preset("cpu").text_norm is True
+    model = GraspCLIP(cfg, encoder=offline)
+    assert isinstance(model.fusion.coarse.grounding.norm, torch.nn.Identity)
+
+
+def test_loading_a_model_flushes_denormals(offline, tmp_path):
+    small_model(offline).save_pretrained(tmp_path / "m")
+    torch.set_flush_denormal(False)
+    subnormal = torch.tensor([1e-39])
+    assert subnormal.item() != 0.0
+    GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
+    try:
+        assert (subnormal * 1.0).item() == 0.0
+    finally:
+        torch.set_flush_denormal(False)  # leave the process as other tests expect

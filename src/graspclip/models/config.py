@@ -27,17 +27,31 @@ STRIDE_HIGH = 32  # coarsest visual map; the input side must be a multiple of it
 STRIDE_FAG = 2  # v_fag's stride (the paper: 160 x 160 for a 320 input)
 _CPU_SCALE = 224 / 320  # the cpu preset's input size relative to the dataset's 320-px scenes
 
+# What makes the model listen to the instruction (both presets). Measured by
+# benchmarks/bench_language_gain.py (scene split, 200 test samples, top-1 with each sample's own
+# instruction vs another instruction of the same scene), cpu preset, beta 20: with text_norm 19.5
+# vs 8.0 % after 1000 steps, without it 6.0 vs 6.5 % after 500 (the earlier shipped model, beta 1
+# and no text_norm, 12.5 vs 12.5 % after 2200). text_norm: see fusion.text_norm. beta: the paper
+# gives no value; the location BCE, averaged over every pixel, starts ~20x smaller than the angle
+# and width terms, and it alone says which object and part the task wants.
+_LANGUAGE_DEFAULTS = dict(text_norm=True, beta=20.0)
+
 PRESETS: dict[str, dict] = {
     "paper": dict(input_size=320, map_size=320, high_dim=1024, stage_dims=(256, 64), num_heads=8, ffn_ratio=4,
-                  decoder_dims=(32, 16, 16), decoder_upsample=(2, 1, 1), codec=GraspMapCodec().to_dict()),
+                  decoder_dims=(32, 16, 16), decoder_upsample=(2, 1, 1), codec=GraspMapCodec().to_dict(),
+                  **_LANGUAGE_DEFAULTS),
     "cpu": dict(input_size=224, map_size=112, high_dim=128, stage_dims=(64, 16), num_heads=2, ffn_ratio=2,
                 decoder_dims=(16, 16, 16), decoder_upsample=(1, 1, 1),
                 codec=GraspMapCodec(max_width=MAX_WIDTH_PX * _CPU_SCALE, jaw_height=DEFAULT_JAW_HEIGHT_PX * _CPU_SCALE,
                                     peak_min_distance=PEAK_MIN_DISTANCE_PX * _CPU_SCALE,
-                                    quality_sigma=1.0, width_sigma=0.5).to_dict()),
+                                    quality_sigma=1.0, width_sigma=0.5).to_dict(),
+                **_LANGUAGE_DEFAULTS),
 }
 _CPU = PRESETS[DEFAULT_PRESET]
 _TUPLE_FIELDS = ("fusion", "stage_dims", "decoder_dims", "decoder_upsample")
+# Fields added after models were saved, with the value that reproduces those models: a config.json
+# without the key was written before the field existed.
+_ABSENT_MEANS = {"text_norm": False}
 
 
 @dataclass
@@ -55,9 +69,10 @@ class ModelConfig:
     decoder_dims: tuple[int, ...] = _CPU["decoder_dims"]  # the last is v_pred's channels
     decoder_upsample: tuple[int, ...] = _CPU["decoder_upsample"]
     codec: dict = field(default_factory=lambda: dict(_CPU["codec"]))
-    beta: float = 1.0  # weight of the location (quality) loss
+    beta: float = _CPU["beta"]  # weight of the location (quality) loss
     gamma: float = 1.0  # weight of the orientation loss
     angle_pos_weight: float = 10.0  # positive-bin weight in the orientation BCE (see grasp_loss)
+    text_norm: bool = _CPU["text_norm"]  # LayerNorm on the language before COG / FAG (fusion.text_norm)
 
     def __post_init__(self) -> None:
         for name in _TUPLE_FIELDS:
@@ -114,7 +129,7 @@ class ModelConfig:
         if unknown:
             raise GraspclipError(f"unknown model config keys: {sorted(unknown)}")
         try:
-            return cls(**d)
+            return cls(**{**_ABSENT_MEANS, **d})
         except (TypeError, ValueError) as exc:  # wrong value types in a hand-edited config.json
             raise GraspclipError(f"invalid model config: {exc}") from exc
 

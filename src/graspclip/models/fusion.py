@@ -47,15 +47,27 @@ def normalise_fusion(kinds: Sequence[str]) -> tuple[str, str]:
     return kinds
 
 
+def text_norm(dim: int, enabled: bool) -> nn.Module:
+    """LayerNorm on language features before their projection (``text_norm`` in the config).
+
+    Why: MiniLM's sentence vector is L2-normalised (entries ~0.05), so with PyTorch's default
+    init Linear(sentence) is ~0.04 and the COG product shrinks v_high ~25x next to the un-gated
+    skip map it is concatenated with: the network learns graspness from the skip and ignores the
+    language path. Normalised, the gate starts at unit scale whatever the encoder's magnitudes.
+    """
+    return nn.LayerNorm(dim) if enabled else nn.Identity()
+
+
 class SentenceGate(nn.Module):
     """COG grounding: every location of ``x`` times Linear(sentence) (Hadamard product)."""
 
-    def __init__(self, channels: int, sentence_dim: int):
+    def __init__(self, channels: int, sentence_dim: int, norm: bool = False):
         super().__init__()
+        self.norm = text_norm(sentence_dim, norm)
         self.proj = nn.Linear(sentence_dim, channels)
 
     def forward(self, x: torch.Tensor, text: TextFeatures) -> torch.Tensor:
-        return x * self.proj(text.sentence)[:, :, None, None]
+        return x * self.proj(self.norm(text.sentence))[:, :, None, None]
 
 
 class Attention(nn.Module):
@@ -90,8 +102,9 @@ class AffordanceAttention(nn.Module):
     remedy for unstable early attention training). Pre-norm keeps the identity path untouched.
     """
 
-    def __init__(self, channels: int, token_dim: int, num_heads: int, ffn_ratio: int):
+    def __init__(self, channels: int, token_dim: int, num_heads: int, ffn_ratio: int, norm: bool = False):
         super().__init__()
+        self.word_norm = text_norm(token_dim, norm)
         self.word_proj = nn.Linear(token_dim, channels)  # l_word -> l~_word (T x C)
         self.norm_sa = nn.LayerNorm(channels)
         self.self_attn = Attention(channels, num_heads)
@@ -109,7 +122,7 @@ class AffordanceAttention(nn.Module):
         z = x.flatten(2).transpose(1, 2)  # (B, HW, C)
         q = self.norm_sa(z)
         z = z + self.alpha_sa * self.self_attn(q, q)
-        words = self.word_proj(text.tokens)
+        words = self.word_proj(self.word_norm(text.tokens))
         q = self.norm_ca(z)  # queries from the self-attended map, keys and values from the words
         z = z + self.alpha_ca * self.cross_attn(q, words, key_mask=text.mask)
         z = z + self.alpha_ffn * self.ffn(self.norm_ffn(z))
@@ -151,11 +164,11 @@ class FusionStage(nn.Module):
 
 
 def make_grounding(kind: str, channels: int, sentence_dim: int, token_dim: int, num_heads: int,
-                   ffn_ratio: int) -> nn.Module:
+                   ffn_ratio: int, text_norm: bool = False) -> nn.Module:
     if kind == "cog":
-        return SentenceGate(channels, sentence_dim)
+        return SentenceGate(channels, sentence_dim, text_norm)
     if kind == "fag":
-        return AffordanceAttention(channels, token_dim, num_heads, ffn_ratio)
+        return AffordanceAttention(channels, token_dim, num_heads, ffn_ratio, text_norm)
     return NoGrounding()
 
 
@@ -163,7 +176,8 @@ class TaskOrientedFusion(nn.Module):
     """v_high, v_mid, v_low + language -> v_fag (stride 2). Returns every stage for inspection."""
 
     def __init__(self, fusion: Sequence[str], visual_channels: tuple[int, int, int], sentence_dim: int,
-                 token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int):
+                 token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int,
+                 text_norm: bool = False):
         super().__init__()
         low_ch, mid_ch, high_ch = visual_channels
         coarse, fine = normalise_fusion(fusion)
@@ -171,7 +185,8 @@ class TaskOrientedFusion(nn.Module):
         # CLIPort's trainable conv at /32 (2048 -> 1024 for CLIP RN50): the paper's v_high.
         self.project_high = nn.Sequential(nn.Conv2d(high_ch, high_dim, 1, bias=False), group_norm(high_dim),
                                           nn.ReLU(inplace=True))
-        lang = dict(sentence_dim=sentence_dim, token_dim=token_dim, num_heads=num_heads, ffn_ratio=ffn_ratio)
+        lang = dict(sentence_dim=sentence_dim, token_dim=token_dim, num_heads=num_heads, ffn_ratio=ffn_ratio,
+                    text_norm=text_norm)
         self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
         self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
 

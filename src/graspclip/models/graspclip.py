@@ -62,7 +62,7 @@ class GraspCLIP(nn.Module):
         self.encoder = encoder if encoder is not None else create_encoder(config.encoder, **config.encoder_options)
         self.fusion = TaskOrientedFusion(config.fusion, self.encoder.channels, self.encoder.sentence_dim,
                                          self.encoder.token_dim, config.high_dim, config.stage_dims,
-                                         config.num_heads, config.ffn_ratio)
+                                         config.num_heads, config.ffn_ratio, text_norm=config.text_norm)
         self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
                                     self.codec.num_bins)
         self._text_cache: OrderedDict[str, TextFeatures] = OrderedDict()
@@ -217,6 +217,8 @@ class GraspCLIP(nn.Module):
         """
         from safetensors.torch import load_file
 
+        from .runtime import flush_denormals
+
         if directory is None:
             directory = shipped_model_dir()
             if not (directory / CONFIG_NAME).is_file():
@@ -240,4 +242,5 @@ class GraspCLIP(nn.Module):
             model.load_state_dict(state, strict=False)  # strict=False: the encoder is not in the file
         except RuntimeError as exc:
             raise GraspclipError(f"{directory / WEIGHTS_NAME} does not fit its config: {exc}") from exc
+        flush_denormals()  # process-wide; trained weights are several times slower on CPU without it
         return model.eval()
