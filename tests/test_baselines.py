@@ -13,7 +13,7 @@ from graspclip.baselines.head_training import train_head
 from graspclip.baselines.og_tag import best_box
 from graspclip.baselines.tag import TAG_FUSION, TaskAgnosticReader, scene_grasps
 from graspclip.data.dataset import GraspDataset, collate_grasp_batch
-from graspclip.evaluate import evaluate, predict_grasps
+from graspclip.evaluate import evaluate, predict_grasps, predict_samples
 from graspclip.models import GraspCLIP
 from graspclip.models.encoders import FrozenEncoder
 from graspclip.models.features import TextFeatures
@@ -45,13 +45,14 @@ def images(n: int = 2) -> torch.Tensor:
 # ---- TAG ------------------------------------------------------------------------------------
 def test_tag_choice_is_seeded_and_blind_to_the_instruction():
     tag = tiny(fusion=TAG_FUSION)
-    batch = images(1)
+    image = images(1)
     key = lambda g: (g.x, g.y, g.theta)  # noqa: E731
-    candidates = {key(g) for g in predict_grasps(tag, batch, ["grasp an object"], top_k=10)[0]}
+    candidates = {key(g) for g in predict_grasps(tag, image, ["grasp an object"], top_k=10)[0]}
     assert len(candidates) > 1
 
     def choice(seed: int, words: str):
-        return key(predict_grasps(RandomChoice(tag, seed=seed), batch, [words], top_k=1)[0][0])
+        batch = {"image": image, "instruction": [words]}
+        return key(predict_samples(RandomChoice(tag, seed=seed), batch, 1)[0][0])
 
     for seed in range(3):
         assert len({choice(seed, w) for w in WORDS}) == 1  # the same image: the same pick, whatever the words

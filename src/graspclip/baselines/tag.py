@@ -8,7 +8,7 @@
   as for any dataset).
 * At test time it picks among its top ``TAG_CANDIDATES`` quality peaks at random, as the paper's TAG
   "randomly ranks each candidate's task suitability" (:class:`RandomChoice`). The draw is seeded by
-  (seed, the image's features): the same image gets the same choice whatever the instruction.
+  (seed, the image's pixels): the same image gets the same choice whatever the instruction.
 
 :class:`TagMethod` is what CLIP+TAG and OG+TAG build on: a trained TAG network and how a method
 turns its candidates or maps into a ranking.
@@ -21,8 +21,10 @@ import hashlib
 from typing import Sequence
 
 import numpy as np
+import torch
 from torch import nn
 
+from ..evaluate import input_encodings
 from ..grasp import Grasp
 
 TAG_FUSION = ("none", "none")
@@ -31,7 +33,8 @@ TAG_FUSION = ("none", "none")
 TAG_CANDIDATES = 10
 TAG_STREAM = 13  # TAG's random stream under the seed (apart from the dataset's streams 11, 12)
 BLIND_INSTRUCTION = "grasp an object"  # what the language-free network is given (it reads no words)
-HASH_BYTES = 8  # of the features' sha256, as the integer that seeds an image's draw
+HASH_BYTES = 8  # of the pixels' sha256, as the integer that seeds an image's draw
+PIXEL_LEVELS = 255  # images are 8-bit scenes scaled to [0, 1]
 
 
 # ---- the training target --------------------------------------------------------------------
@@ -66,15 +69,18 @@ def task_agnostic(dataset):
 
 
 # ---- methods built on a trained TAG network --------------------------------------------------
-def image_rng(seed: int, encoding) -> np.random.Generator:
-    """A generator fixed by the seed and the image (its high-level features), not the instruction."""
-    data = encoding.visual.high.detach().cpu().contiguous().numpy().tobytes()
-    key = int.from_bytes(hashlib.sha256(data).digest()[:HASH_BYTES], "little")
+def image_rng(seed: int, image) -> np.random.Generator:
+    """A generator fixed by the seed and the image's pixels (a (3, H, W) tensor in [0, 1]), not the
+    instruction. Pixels, not features: they are exact, features may differ in the last bit with
+    the batch they were computed in."""
+    pixels = (image.detach().cpu() * PIXEL_LEVELS).round().to(torch.uint8).contiguous().numpy().tobytes()
+    key = int.from_bytes(hashlib.sha256(pixels).digest()[:HASH_BYTES], "little")
     return np.random.default_rng([seed, TAG_STREAM, key])
 
 
 class TagMethod(nn.Module):
-    """A trained TAG network plus a decision rule; evaluate() calls it like a GraspCLIP."""
+    """A trained TAG network plus a decision rule, which evaluate() calls through ``predict_samples``
+    (from the whole batch) or ``predict_batch`` (from image encodings), as it calls GraspCLIP."""
 
     def __init__(self, tag: nn.Module, candidates: int = TAG_CANDIDATES):
         super().__init__()
@@ -103,9 +109,11 @@ class RandomChoice(TagMethod):
         super().__init__(tag, candidates)
         self.seed = seed
 
-    def predict_batch(self, encodings: Sequence, instructions: Sequence[str], top_k: int = 1) -> list[list[Grasp]]:
+    @torch.no_grad()
+    def predict_samples(self, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
+        encodings = input_encodings(self.tag, batch["image"], features)
         out = []
-        for enc, ranked in zip(encodings, self.tag_predict(encodings, top_k)):
-            order = image_rng(self.seed, enc).permutation(len(ranked))
+        for image, ranked in zip(batch["image"], self.tag_predict(encodings, top_k)):
+            order = image_rng(self.seed, image).permutation(len(ranked))
             out.append([ranked[i] for i in order][:top_k])
         return out
