@@ -1,14 +1,101 @@
-"""`graspclip benchmark`: Reproduce the paper's perception tables (baselines and ablations)."""
+"""`graspclip benchmark`: the paper's perception tables (Table I baselines, Table III ablations).
 
-from ..cli import NotYetImplemented
+    graspclip benchmark --data DIR --out results/ [--methods ...] [--splits ...] [--steps N] [--quick]
+
+Trains what is missing and evaluates every method on every split, skipping finished runs (stop it
+and run the same command again to resume); writes OUT/perception.md / .csv, perception_heldout.csv,
+perception.png and qualitative.png. ``--quick`` generates a tiny dataset into OUT/quick-data and
+runs every method for a few steps: a check that everything runs, not numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
 
 NAME = "benchmark"
 HELP = "Reproduce the paper's perception tables (baselines and ablations)."
+S = argparse.SUPPRESS  # flags not given stay out of the namespace, so --quick's defaults can apply
+DEFAULT_OUT = "results"
 
 
-def configure(parser) -> None:
-    pass
+def _option(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
 
 
-def run(args) -> int:
-    raise NotYetImplemented("`graspclip benchmark` is not implemented yet (it arrives with the benchmark issue (#5)).")
+def configure(parser: argparse.ArgumentParser) -> None:
+    from ..baselines.registry import METHODS
+    from ..benchmark.config import (DEFAULT_BATCH_SIZE, DEFAULT_EVAL_LIMIT, DEFAULT_LR, DEFAULT_STEPS,
+                                    DEFAULT_THREADS, QUALITATIVE_SAMPLES, SPLIT_LABELS, TEMPLATE_SETS)
+
+    parser.add_argument("--data", metavar="DIR", default=S, help="dataset directory (graspclip data generate)")
+    parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
+    parser.add_argument("--quick", action="store_true",
+                        help="tiny dataset into OUT/quick-data, few steps: checks that every method runs")
+    parser.add_argument("--methods", nargs="+", choices=list(METHODS), default=S, metavar="METHOD",
+                        help=f"default all: {' '.join(METHODS)}")
+    parser.add_argument("--splits", nargs="+", choices=sorted(set(SPLIT_LABELS) | set(SPLIT_LABELS.values())),
+                        default=S, metavar="SPLIT", help=f"default all: {' '.join(SPLIT_LABELS.values())}")
+    parser.add_argument("--steps", type=int, default=S, help=f"per training run (default {DEFAULT_STEPS})")
+    parser.add_argument("--batch-size", dest="batch_size", type=int, default=S,
+                        help=f"default {DEFAULT_BATCH_SIZE}")
+    parser.add_argument("--lr", type=float, default=S, help=f"Adam learning rate (default {DEFAULT_LR:g})")
+    parser.add_argument("--threads", type=int, default=S, help=f"torch threads (default {DEFAULT_THREADS})")
+    parser.add_argument("--eval-limit", dest="eval_limit", type=int, default=S,
+                        help=f"evaluate N evenly spaced test samples per split (default {DEFAULT_EVAL_LIMIT}; 0: all)")
+    parser.add_argument("--templates", nargs="+", choices=TEMPLATE_SETS, default=S,
+                        help="instruction template sets to evaluate (default both)")
+    parser.add_argument("--seed", type=int, default=S, help="training, TAG's choice, the head (default 0)")
+    parser.add_argument("--preset", default=S, help="model size preset (default cpu)")
+    parser.add_argument("--encoder", default=S, help="frozen encoders: offline (default) or clip-rn50")
+    parser.add_argument("--encoder-option", dest="encoder_options", type=_option, action="append", default=S,
+                        metavar="KEY=VALUE", help="encoder option, e.g. weights=openai (repeatable)")
+    parser.add_argument("--qualitative", type=int, default=S,
+                        help=f"examples in qualitative.png (default {QUALITATIVE_SAMPLES}; 0: none)")
+    parser.add_argument("--cache", metavar="DIR", default=S, help="feature cache (default ~/.cache/graspclip/features)")
+    parser.add_argument("--device", choices=("auto", "cpu", "cuda"), default=S)
+    parser.add_argument("--no-progress", dest="progress", action="store_false", default=S, help="no progress bars")
+
+
+def build_config(args: argparse.Namespace):
+    from ..benchmark import BenchmarkConfig, quick_config
+    from ..errors import GraspclipError
+
+    fields = BenchmarkConfig.__dataclass_fields__
+    options = {k: v for k, v in vars(args).items() if k in fields and k not in ("data", "out")}
+    if "encoder_options" in options:
+        options["encoder_options"] = dict(options["encoder_options"])
+    if "eval_limit" in options:
+        if options["eval_limit"] < 0:
+            raise GraspclipError(f"--eval-limit must be >= 0, got {options['eval_limit']}")
+        options["eval_limit"] = options["eval_limit"] or None  # 0: every test sample
+    if args.quick:
+        if "data" in args:
+            raise GraspclipError("--quick generates its own dataset into OUT/quick-data; leave out --data")
+        return quick_config(args.out, **options)
+    if "data" not in args:
+        raise GraspclipError("no dataset given (--data DIR), or use --quick")
+    return BenchmarkConfig(data=args.data, out=args.out, **options)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..benchmark import Benchmark
+
+    t0 = time.perf_counter()
+    bench = Benchmark(build_config(args), command=shlex.join(["graspclip", *sys.argv[1:]]))
+    paths = bench.run()
+    done = {k: len(v) for k, v in bench.stats.items()}
+    print(f"trained {done['trained']} networks and {done['heads']} image-text heads, ran {done['evaluated']} "
+          f"evaluations in {time.perf_counter() - t0:.0f} s")
+    for name, path in paths.items():
+        print(f"  {name}: {path}")
+    return 0

@@ -1,0 +1,102 @@
+"""BenchmarkConfig: what `graspclip benchmark` trains and evaluates, with its defaults.
+
+The defaults fit the whole benchmark (9 methods, 4 splits, cpu preset, offline encoders) in 4 hours
+on the 2-core development machine, one torch thread; docs/benchmark.md has the arithmetic.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+
+from ..baselines.registry import METHODS, get_method
+from ..baselines.similarity import CROP_SIZE
+from ..data.splits import SPLITS
+from ..errors import GraspclipError
+from ..models.config import DEFAULT_PRESET
+from ..train.config import DEVICES
+
+DEFAULT_STEPS = 500  # per training run (docs/benchmark.md: 28 runs x 500 steps x 8 / 11 samples/s = 2.8 h)
+DEFAULT_BATCH_SIZE = 8
+DEFAULT_THREADS = 1  # on shared cores one thread is faster than two (README, Results)
+DEFAULT_EVAL_LIMIT = 500  # test samples per (method, split, template set): 95 % intervals of about +-4 points
+# lr 3e-4, not the paper's 1e-4: the paper trains 500 epochs, these runs a fraction of one (as the
+# shipped model, scripts/train_shipped_model.sh).
+DEFAULT_LR = 3e-4
+DEFAULT_ENCODER = "offline"
+TEMPLATE_SETS = ("train", "heldout")  # instructions from training templates, then the 16 held-out ones
+QUALITATIVE_SAMPLES = 6  # scene-split test samples in the Figure-5-style page
+# Dataset split names -> the names in reports and on the command line (both are accepted).
+SPLIT_LABELS = {"scene": "scene", "instance": "instance", "category": "category", "category_task": "category-task"}
+
+
+def split_name(name: str) -> str:
+    """The dataset's split name for ``name`` ("category-task" or "category_task" alike)."""
+    for split, label in SPLIT_LABELS.items():
+        if name in (split, label):
+            return split
+    raise GraspclipError(f"unknown split {name!r}; choose from {', '.join(SPLIT_LABELS.values())}")
+
+
+@dataclass
+class BenchmarkConfig:
+    data: str
+    out: str
+    methods: tuple[str, ...] = tuple(METHODS)
+    splits: tuple[str, ...] = SPLITS
+    steps: int = DEFAULT_STEPS
+    batch_size: int = DEFAULT_BATCH_SIZE
+    lr: float = DEFAULT_LR
+    threads: int | None = DEFAULT_THREADS
+    eval_limit: int | None = DEFAULT_EVAL_LIMIT  # None: every test sample
+    templates: tuple[str, ...] = TEMPLATE_SETS
+    preset: str = DEFAULT_PRESET
+    encoder: str = DEFAULT_ENCODER
+    encoder_options: dict = field(default_factory=dict)
+    model_overrides: dict = field(default_factory=dict)  # ModelConfig fields over the preset's (tests: tiny)
+    crop_size: int = CROP_SIZE  # the contrastive head's crops (CLIP's own similarity uses 224)
+    seed: int = 0  # training, TAG's random choice and the head; evaluation instructions use EVAL_SEED
+    cache: str | None = None  # feature cache (None: ~/.cache/graspclip/features)
+    device: str = "auto"  # auto / cpu / cuda, as graspclip train's --device
+    qualitative: int = QUALITATIVE_SAMPLES
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        self.methods = tuple(dict.fromkeys(self.methods))
+        self.splits = tuple(dict.fromkeys(split_name(s) for s in self.splits))
+        self.templates = tuple(self.templates)
+
+    def validate(self) -> "BenchmarkConfig":
+        def fail(msg: str):
+            raise GraspclipError(f"invalid benchmark options: {msg}")
+
+        if not self.data:
+            fail("no dataset given (--data DIR, or --quick)")
+        if not self.out:
+            fail("no output directory given (--out DIR)")
+        if not self.methods or not self.splits:
+            fail("no methods or no splits selected")
+        for name in self.methods:
+            get_method(name)
+        for name, value in (("steps", self.steps), ("batch_size", self.batch_size), ("threads", self.threads),
+                            ("eval_limit", self.eval_limit), ("crop_size", self.crop_size)):
+            if value is not None and (not isinstance(value, int) or value < 1):
+                fail(f"{name} must be a positive integer, got {value!r}")
+        if self.device not in DEVICES:
+            fail(f"unknown device {self.device!r}; choose one of {', '.join(DEVICES)}")
+        if self.qualitative < 0:
+            fail(f"qualitative must be >= 0, got {self.qualitative}")
+        unknown = set(self.templates) - set(TEMPLATE_SETS)
+        if unknown or not self.templates:
+            fail(f"templates must be some of {', '.join(TEMPLATE_SETS)}, got {list(self.templates)}")
+        return self
+
+    def result_settings(self) -> dict:
+        """The options an evaluation's numbers depend on: a stored result is reused only if they match."""
+        d = asdict(self)
+        settings = {k: d[k] for k in ("steps", "batch_size", "lr", "eval_limit", "preset", "encoder",
+                                      "encoder_options", "model_overrides", "crop_size", "seed")}
+        return json.loads(json.dumps(settings))  # as stored (tuples become lists), so the two compare equal
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
