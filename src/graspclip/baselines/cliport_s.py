@@ -59,7 +59,7 @@ class SemanticStream(nn.Module):
         low_ch, mid_ch, high_ch = visual_channels
         mid_dim, low_dim = stage_dims
         # The sentence LayerNorm follows the main model's setting, so both see the language alike.
-        gate = partial(SentenceGate, sentence_dim=sentence_dim, **({"norm": True} if text_norm else {}))
+        gate = partial(SentenceGate, sentence_dim=sentence_dim, norm=text_norm)
         self.project_high = conv_norm_relu(high_ch, high_dim, 1)  # CLIPort's conv 2048 -> 1024 at /32
         self.gates = nn.ModuleList([gate(high_dim), gate(mid_dim), gate(low_dim)])
         self.ups = nn.ModuleList([LingUp(high_dim, mid_ch, mid_dim), LingUp(mid_dim, low_ch, low_dim)])
@@ -78,7 +78,7 @@ class CLIPortS(GraspCLIP):
         super().__init__(config, encoder)
         c = self.config
         self.fusion = SemanticStream(self.encoder.channels, self.encoder.sentence_dim, c.high_dim, c.stage_dims,
-                                     text_norm=getattr(c, "text_norm", False))
+                                     text_norm=c.text_norm)
 
     def save_pretrained(self, directory) -> Path:
         directory = super().save_pretrained(directory)
