@@ -217,3 +217,29 @@ def test_cli_show_sheet_and_verify(ref, tmp_path, capsys):
     assert "no split leakage" in capsys.readouterr().out
     assert cli_main(["data", "show", str(ref), "--index", "99", "--out", str(tmp_path / "x.png")]) == 1
     assert "out of range" in capsys.readouterr().err
+
+
+def test_checked_labels_drop_the_flagged_grasps_and_keep_the_pixels(ref, tmp_path, monkeypatch):
+    """--checked-labels: same pixels, and the grasps the simulator flags (here: index 0 of every
+    instance, stubbed so the test needs no physics) are gone from the ground truth."""
+    from graspclip.robot.labels import GraspCheck, GraspLabelChecker
+
+    monkeypatch.setattr(GraspLabelChecker, "check", lambda self, iid: [GraspCheck(iid, 0, "handle", True, False,
+                                                                                   False, "stub")])
+    out = tmp_path / "checked"
+    config = GenerateConfig(**{**reference_config().__dict__, "checked_labels": True})
+    generate_dataset(out, config, workers=1, progress=False)
+
+    def grasps(root):
+        reader = DatasetReader(root)
+        return [{(t["object"], t["task"]): {tuple(g) for g in t["grasps"]} for t in a["tasks"]}
+                for a in reader.annotations]
+
+    kept, full = grasps(out), grasps(ref)
+    assert all(g <= full[s].get(k, set()) for s, scene in enumerate(kept) for k, g in scene.items())
+    assert sum(map(len, (g for s in kept for g in s.values()))) < sum(map(len, (g for s in full for g in s.values())))
+    for s in range(REF_SCENES):
+        a, b = fmt.scene_dir(out, s) / "rgb.png", fmt.scene_dir(ref, s) / "rgb.png"
+        assert a.read_bytes() == b.read_bytes()
+    assert json.loads((out / fmt.MANIFEST).read_text())["config"]["checked_labels"] is True
+    assert "checked_labels" not in json.loads((ref / fmt.MANIFEST).read_text())["config"]

@@ -44,6 +44,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--image-size", type=int, default=DEFAULT_IMAGE_SIZE, help="square image side in pixels")
     g.add_argument("--clutter-mix", type=float, default=DEFAULT_CLUTTER_MIX,
                    help="share of heavy-clutter scenes, 0..1 (default %(default)s)")
+    g.add_argument("--checked-labels", action="store_true",
+                   help="drop annotated grasps the simulated gripper cannot execute (checked once per instance, "
+                        "about 5 s each; verdicts in DIR/grasp_checks.json)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(data_handler=_generate)
 
@@ -82,7 +85,7 @@ def _generate(args) -> int:
     from ..data.generate import GenerateConfig, generate_dataset
 
     config = GenerateConfig(n_scenes=args.scenes, seed=args.seed, image_size=args.image_size,
-                            clutter_mix=args.clutter_mix)
+                            clutter_mix=args.clutter_mix, checked_labels=args.checked_labels)
     try:
         manifest = generate_dataset(args.out, config, workers=args.workers, progress=not args.no_progress,
                                     log=lambda m: print(m, file=sys.stderr))

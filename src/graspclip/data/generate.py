@@ -39,6 +39,7 @@ class GenerateConfig:
     seed: int = 0
     image_size: int = DEFAULT_IMAGE_SIZE
     clutter_mix: float = DEFAULT_CLUTTER_MIX
+    checked_labels: bool = False  # drop grasps the simulated gripper cannot execute (robot/labels.py)
 
     def __post_init__(self) -> None:
         if self.n_scenes < 1:
@@ -99,6 +100,35 @@ def _scene_config(config: GenerateConfig):
     return SceneConfig(image_size=config.image_size)
 
 
+def _config_dict(config: GenerateConfig) -> dict:
+    """The settings as the manifest stores them. ``checked_labels`` only when on, so datasets made
+    before the option existed keep their manifest and stay resumable with the same command."""
+    d = asdict(config)
+    if not d["checked_labels"]:
+        del d["checked_labels"]
+    return d
+
+
+CHECKS_FILE = "grasp_checks.json"  # the simulator's verdict per annotated grasp (--checked-labels)
+
+
+def _check_labels(out: Path, plans: list[ScenePlan], log) -> str:
+    """Run the simulated gripper on every planned instance's grasps once, before rendering, so
+    the workers only read the verdicts (OUT/grasp_checks.json, also kept as a record)."""
+    from ..robot.labels import GraspLabelChecker
+
+    instances = sorted({i for p in plans for i in p.instance_ids})
+    checker = GraspLabelChecker(out / CHECKS_FILE)
+    try:
+        flagged = sum(len(checker.flagged(i)) for i in instances)
+    finally:
+        checker.close()
+    if log:
+        log(f"checked labels: {flagged} annotated grasps of {len(instances)} instances cannot be executed "
+            f"by the simulated gripper and are dropped ({out / CHECKS_FILE})")
+    return str(out / CHECKS_FILE)
+
+
 def _header(config: GenerateConfig) -> dict:
     """The manifest's part that exists before rendering (plans, partition, settings)."""
     instances, tasks_for, library_summary = _tables()
@@ -109,7 +139,7 @@ def _header(config: GenerateConfig) -> dict:
         "generator_version": fmt.GENERATOR_VERSION,
         "complete": False,
         "seed": config.seed,
-        "config": {**asdict(config), "scene": _scene_config(config).to_dict()},
+        "config": {**_config_dict(config), "scene": _scene_config(config).to_dict()},
         "library": library_summary,
         "partition": partition.to_dict(),
         "plans": [p.to_dict() for p in plans],
@@ -134,14 +164,21 @@ def _check_resumable(out: Path, old: dict, new: dict) -> None:
 _worker_state: dict[str, Any] = {}
 
 
-def _init_worker(scene_config: dict) -> None:
-    """Per process: one scene generator (its GL context is expensive) and the ontology."""
+def _init_worker(scene_config: dict, checks: str | None = None) -> None:
+    """Per process: one scene generator (its GL context is expensive), the ontology and, with
+    checked labels, the precomputed grasp checks."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     from ..ontology import load_ontology
     from ..scenes import SceneConfig, SceneGenerator
 
     _worker_state["generator"] = SceneGenerator(SceneConfig.from_dict(scene_config))
     _worker_state["ontology"] = load_ontology()
+    if checks:
+        from ..robot.labels import GraspLabelChecker
+
+        _worker_state["checker"] = GraspLabelChecker(checks)
+    else:
+        _worker_state.pop("checker", None)
 
 
 # Mesa's software rasteriser (llvmpipe, what EGL gives on a machine without a GPU) starts one
@@ -150,14 +187,14 @@ RASTERISER_THREADS_ENV = "LP_NUM_THREADS"
 RASTERISER_THREADS_PER_WORKER = "1"
 
 
-def _init_pool_worker(scene_config: dict) -> None:
+def _init_pool_worker(scene_config: dict, checks: str | None = None) -> None:
     """A pool worker ignores Ctrl-C: the parent catches it and terminates the pool, so the user
     sees one message instead of a traceback per worker."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.setdefault(RASTERISER_THREADS_ENV, RASTERISER_THREADS_PER_WORKER)  # a user's choice wins
-    _init_worker(scene_config)
+    _init_worker(scene_config, checks)
 
 
 def _annotation_line(plan: ScenePlan, scene, annotations) -> dict:
@@ -184,6 +221,8 @@ def render_scene(out: str, plan_dict: dict) -> int:
     if [o.instance_id for o in scene.objects] != list(plan.instance_ids):
         raise RuntimeError(f"scene {plan.index}: the generator returned objects "
                            f"{[o.instance_id for o in scene.objects]}, planned {list(plan.instance_ids)}")
+    if "checker" in _worker_state:
+        scene = _worker_state["checker"].filter_scene(scene)
     annotations = task_annotations(scene, _worker_state["ontology"])
     files = {"rgb.png": fmt.encode_rgb(scene.rgb), "depth.png": fmt.encode_depth(scene.depth),
              "instance.png": fmt.encode_labels(scene.instance_seg), "part.png": fmt.encode_labels(scene.part_seg)}
@@ -238,16 +277,18 @@ def _context():
     return mp.get_context("spawn")
 
 
-def _run(out: Path, todo: list[ScenePlan], scene_config: dict, workers: int, progress) -> None:
+def _run(out: Path, todo: list[ScenePlan], scene_config: dict, workers: int, progress,
+         checks: str | None = None) -> None:
     """Render ``todo``; ``progress()`` makes the bar (after the workers exist: no thread is forked)."""
     if workers <= 1 or len(todo) <= 1:
-        _init_worker(scene_config)
+        _init_worker(scene_config, checks)
         with progress() as bar:
             for plan in todo:
                 render_scene(str(out), plan.to_dict())
                 bar.update(1)
         return
-    pool = _context().Pool(min(workers, len(todo)), initializer=_init_pool_worker, initargs=(scene_config,))
+    pool = _context().Pool(min(workers, len(todo)), initializer=_init_pool_worker,
+                                initargs=(scene_config, checks))
     try:
         with progress() as bar:
             args = [(str(out), p.to_dict()) for p in todo]
@@ -334,7 +375,8 @@ def generate_dataset(out: str | os.PathLike, config: GenerateConfig, workers: in
         return tqdm(total=len(plans), initial=len(plans) - len(todo), unit="scene", disable=not progress,
                     desc="generating", dynamic_ncols=True)
 
-    _run(out, todo, header["config"]["scene"], workers, bar)
+    checks = _check_labels(out, todo, log) if config.checked_labels and todo else None
+    _run(out, todo, header["config"]["scene"], workers, bar, checks)
     return _assemble(out, header, plans)
 
 
