@@ -46,7 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="share of heavy-clutter scenes, 0..1 (default %(default)s)")
     g.add_argument("--checked-labels", action="store_true",
                    help="drop annotated grasps the simulated gripper cannot execute (checked once per instance, "
-                        "about 5 s each; verdicts in DIR/grasp_checks.json)")
+                        "a few seconds each; verdicts in DIR/grasp_checks.json)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(data_handler=_generate)
 
