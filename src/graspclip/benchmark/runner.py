@@ -100,8 +100,11 @@ class Benchmark:
         config = net.model_config(cfg.preset, cfg.encoder, cfg.encoder_options, cfg.model_overrides)
         encoder = self.encoder(config.encoder, config.encoder_options)
         model_dir = self.layout.model_dir(name, split)
-        if (trained_step(model_dir) or 0) < cfg.steps:
+        step = trained_step(model_dir) or 0
+        if step < cfg.steps:
             self._train(net, config, encoder, split)
+        elif step > cfg.steps:  # a run is never trained back: say that its numbers are for more steps
+            self.log(f"{model_dir} was trained to step {step}, beyond --steps {cfg.steps}; evaluating it as it is")
         model = net.load(model_dir, encoder).to(self.device)
         if loaded is not None:
             loaded[name] = model
