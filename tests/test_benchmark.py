@@ -8,6 +8,8 @@ import argparse
 import csv
 import hashlib
 import os
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -15,7 +17,7 @@ from PIL import Image
 
 from graspclip.baselines.registry import METHODS
 from graspclip.benchmark import Benchmark, BenchmarkConfig
-from graspclip.benchmark.config import SPLIT_LABELS
+from graspclip.benchmark.defaults import SPLIT_LABELS
 from graspclip.errors import GraspclipError
 from graspclip.models.encoders import FrozenEncoder
 from test_data_helpers import reference_dataset
@@ -68,6 +70,14 @@ def first(tmp_path_factory):
 def _one_thread():
     with single_thread():
         yield
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _ieee_floats_afterwards():
+    """Training and loading a model turn flush-to-zero on for the whole process (graspclip.models.runtime);
+    turn it off after this module, so later modules' property tests (hypothesis) see IEEE floats."""
+    yield
+    torch.set_flush_denormal(False)
 
 
 def test_first_run_trains_every_network_and_evaluates_every_method(first):
@@ -139,6 +149,12 @@ def test_command_line_options():
         build_config(args())
     with pytest.raises(GraspclipError, match="unknown split"):
         BenchmarkConfig(data="D", out="O", splits=("kitchen",))
+
+
+def test_help_does_not_load_torch():
+    code = "import sys; from graspclip.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() \
+        == "False"
 
 
 @pytest.mark.slow

@@ -9,8 +9,15 @@ results/perception.{md,csv}, perception_heldout.csv, perception.png and qualitat
 see :mod:`.runner`. ``graspclip benchmark`` is its command; docs/benchmark.md explains the budget.
 """
 
-from .config import DEFAULT_EVAL_LIMIT, DEFAULT_STEPS, BenchmarkConfig
-from .quick import quick_config
-from .runner import Benchmark, run_benchmark
+import importlib
 
-__all__ = ["Benchmark", "BenchmarkConfig", "DEFAULT_EVAL_LIMIT", "DEFAULT_STEPS", "quick_config", "run_benchmark"]
+_EXPORTS = {"Benchmark": "runner", "run_benchmark": "runner", "BenchmarkConfig": "config",
+            "quick_config": "quick", "DEFAULT_STEPS": "defaults", "DEFAULT_EVAL_LIMIT": "defaults"}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    # Lazy, so that the command line reads .defaults without loading torch.
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'graspclip.benchmark' has no attribute {name!r}")

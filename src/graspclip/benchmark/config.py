@@ -1,8 +1,4 @@
-"""BenchmarkConfig: what `graspclip benchmark` trains and evaluates, with its defaults.
-
-The defaults fit the whole benchmark (9 methods, 4 splits, cpu preset, offline encoders) in 4 hours
-on the 2-core development machine, one torch thread; docs/benchmark.md has the arithmetic.
-"""
+"""BenchmarkConfig: what `graspclip benchmark` trains and evaluates (defaults in :mod:`.defaults`)."""
 
 from __future__ import annotations
 
@@ -15,27 +11,12 @@ from ..data.splits import SPLITS
 from ..errors import GraspclipError
 from ..models.config import DEFAULT_PRESET
 from ..train.config import DEVICES
+from .defaults import (DEFAULT_BATCH_SIZE, DEFAULT_ENCODER, DEFAULT_EVAL_LIMIT, DEFAULT_LR, DEFAULT_STEPS,
+                       DEFAULT_THREADS, METHOD_NAMES, QUALITATIVE_SAMPLES, TEMPLATE_SETS, split_name)
 
-DEFAULT_STEPS = 500  # per training run (docs/benchmark.md: 28 runs x 500 steps x 8 / 11 samples/s = 2.8 h)
-DEFAULT_BATCH_SIZE = 8
-DEFAULT_THREADS = 1  # on shared cores one thread is faster than two (README, Results)
-DEFAULT_EVAL_LIMIT = 500  # test samples per (method, split, template set): 95 % intervals of about +-4 points
-# lr 3e-4, not the paper's 1e-4: the paper trains 500 epochs, these runs a fraction of one (as the
-# shipped model, scripts/train_shipped_model.sh).
-DEFAULT_LR = 3e-4
-DEFAULT_ENCODER = "offline"
-TEMPLATE_SETS = ("train", "heldout")  # instructions from training templates, then the 16 held-out ones
-QUALITATIVE_SAMPLES = 6  # scene-split test samples in the Figure-5-style page
-# Dataset split names -> the names in reports and on the command line (both are accepted).
-SPLIT_LABELS = {"scene": "scene", "instance": "instance", "category": "category", "category_task": "category-task"}
-
-
-def split_name(name: str) -> str:
-    """The dataset's split name for ``name`` ("category-task" or "category_task" alike)."""
-    for split, label in SPLIT_LABELS.items():
-        if name in (split, label):
-            return split
-    raise GraspclipError(f"unknown split {name!r}; choose from {', '.join(SPLIT_LABELS.values())}")
+if tuple(METHODS) != METHOD_NAMES:  # the command line's list (defaults.py) must be the registry's
+    raise RuntimeError(f"graspclip.benchmark.defaults.METHOD_NAMES {METHOD_NAMES} differs from the registry's "
+                       f"{tuple(METHODS)}")
 
 
 @dataclass

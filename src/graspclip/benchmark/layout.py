@@ -15,7 +15,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import SPLIT_LABELS
+from .defaults import SPLIT_LABELS
 
 SIMILARITY_RUN = "similarity"
 FINAL_DIR = "final"  # graspclip.train's model after the last step

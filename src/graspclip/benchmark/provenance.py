@@ -45,7 +45,7 @@ def equivalent_command(config) -> str:
     """A `graspclip benchmark` command line giving ``config`` (every result-changing option spelt out)."""
     import shlex
 
-    from .config import SPLIT_LABELS
+    from .defaults import SPLIT_LABELS
 
     args = ["graspclip", "benchmark", "--data", config.data, "--out", config.out, "--methods", *config.methods,
             "--splits", *(SPLIT_LABELS[s] for s in config.splits), "--steps", config.steps,

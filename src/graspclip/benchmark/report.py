@@ -16,7 +16,8 @@ from pathlib import Path
 from ..baselines.registry import METHODS
 from ..baselines.tag import TAG_CANDIDATES
 from ..fileio import write_text_atomic
-from .config import SPLIT_LABELS, BenchmarkConfig
+from .config import BenchmarkConfig
+from .defaults import SPLIT_LABELS
 from .layout import Layout, read_json, save_png
 from .paper import PaperNumbers, paper_numbers
 

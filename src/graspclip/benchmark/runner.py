@@ -26,7 +26,8 @@ from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED, evaluate
 from ..models.encoders import create_encoder
-from .config import SPLIT_LABELS, BenchmarkConfig
+from .config import BenchmarkConfig
+from .defaults import SPLIT_LABELS
 from .layout import Layout, read_json, trained_step
 from .provenance import record_invocation
 

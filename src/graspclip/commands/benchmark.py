@@ -33,16 +33,16 @@ def _option(text: str) -> tuple[str, object]:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from ..baselines.registry import METHODS
-    from ..benchmark.config import (DEFAULT_BATCH_SIZE, DEFAULT_EVAL_LIMIT, DEFAULT_LR, DEFAULT_STEPS,
-                                    DEFAULT_THREADS, QUALITATIVE_SAMPLES, SPLIT_LABELS, TEMPLATE_SETS)
+    from ..benchmark.defaults import (DEFAULT_BATCH_SIZE, DEFAULT_EVAL_LIMIT, DEFAULT_LR, DEFAULT_STEPS,
+                                      DEFAULT_THREADS, METHOD_NAMES, QUALITATIVE_SAMPLES, SPLIT_LABELS,
+                                      TEMPLATE_SETS)  # no torch: --help stays fast
 
     parser.add_argument("--data", metavar="DIR", default=S, help="dataset directory (graspclip data generate)")
     parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
     parser.add_argument("--quick", action="store_true",
                         help="tiny dataset into OUT/quick-data, few steps: checks that every method runs")
-    parser.add_argument("--methods", nargs="+", choices=list(METHODS), default=S, metavar="METHOD",
-                        help=f"default all: {' '.join(METHODS)}")
+    parser.add_argument("--methods", nargs="+", choices=METHOD_NAMES, default=S, metavar="METHOD",
+                        help=f"default all: {' '.join(METHOD_NAMES)}")
     parser.add_argument("--splits", nargs="+", choices=sorted(set(SPLIT_LABELS) | set(SPLIT_LABELS.values())),
                         default=S, metavar="SPLIT", help=f"default all: {' '.join(SPLIT_LABELS.values())}")
     parser.add_argument("--steps", type=int, default=S, help=f"per training run (default {DEFAULT_STEPS})")
