@@ -26,3 +26,14 @@ def chromium():
             yield browser
         finally:
             browser.close()
+
+
+@pytest.fixture(autouse=True)
+def _subnormals_back_on():
+    """Loading a model flushes subnormal floats process-wide (graspclip.models.runtime, for CPU
+    speed); Hypothesis refuses to run with them flushed, so every test starts with them on."""
+    yield
+    import sys
+
+    if "torch" in sys.modules:  # never import torch for a test that did not
+        sys.modules["torch"].set_flush_denormal(False)

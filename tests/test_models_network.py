@@ -258,3 +258,12 @@ def test_loading_a_model_flushes_denormals(offline, tmp_path):
         assert (subnormal * 1.0).item() == 0.0
     finally:
         torch.set_flush_denormal(False)  # leave the process as other tests expect
+
+
+def test_flushed_denormals_restores_the_previous_state():
+    from graspclip.models.runtime import denormals_flushed, flushed_denormals
+
+    torch.set_flush_denormal(False)
+    with flushed_denormals():
+        assert denormals_flushed()
+    assert not denormals_flushed()

@@ -40,7 +40,7 @@ from torch.utils.data import DataLoader, Dataset
 from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import evaluate
-from ..models.runtime import flush_denormals
+from ..models.runtime import flushed_denormals
 from .build import build_model, open_dataset, save_model, trainable_parameters
 from .cache import FeatureCache
 from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
@@ -137,11 +137,11 @@ class Trainer:
     def run(self) -> TrainResult:
         if self.config.threads:
             torch.set_num_threads(self.config.threads)
-        flush_denormals()
         info = init_distributed(self.config.device)
         previous = self._install_signal_handlers()
         try:
-            return self._run(info)
+            with flushed_denormals():
+                return self._run(info)
         finally:
             self._restore_signal_handlers(previous)
             shutdown_distributed(info)
