@@ -107,6 +107,18 @@ def test_resume_redoes_only_what_is_missing_or_stale(first, tmp_path):
     run(tiny_config(data, out))  # the module's other tests read the full report
 
 
+def test_report_only_rewrites_the_report_from_stored_results(first):
+    data, out, _ = first
+    before = mtimes(out)
+    (out / "perception.csv").unlink()
+    bench = Benchmark(tiny_config(data, out, splits=("scene", "instance")), encoder_factory=tiny_encoder)
+    bench.report()
+    assert bench.stats == {"trained": [], "heads": [], "evaluated": []} and mtimes(out) == before
+    with open(out / "perception.csv", newline="") as f:
+        assert {r[1] for r in list(csv.reader(f))[1:]} == {"scene", "instance"}
+    run(tiny_config(data, out))  # the module's other tests read the full report
+
+
 def test_csv_has_exactly_the_specified_columns_methods_and_splits(first):
     _, out, _ = first
     for name in ("perception.csv", "perception_heldout.csv"):

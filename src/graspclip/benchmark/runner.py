@@ -82,6 +82,12 @@ class Benchmark:
             paths["qualitative"] = figure
         return paths
 
+    def report(self) -> dict[str, Path]:
+        """Rewrite the report from what is stored: trains, evaluates and draws nothing."""
+        from .report import write_report
+
+        return write_report(self.layout, self.config)
+
     def stored(self, method: str, split: str, templates: str) -> bool:
         record = read_json(self.layout.eval_path(method, split, templates))
         return record is not None and record.get("settings") == self.config.result_settings()

@@ -64,6 +64,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cache", metavar="DIR", default=S, help="feature cache (default ~/.cache/graspclip/features)")
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"), default=S)
     parser.add_argument("--no-progress", dest="progress", action="store_false", default=S, help="no progress bars")
+    parser.add_argument("--report-only", action="store_true",
+                        help="only rewrite the report from the stored results of these methods and splits "
+                             "(train and evaluate nothing; missing results are left out)")
 
 
 def build_config(args: argparse.Namespace):
@@ -92,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     bench = Benchmark(build_config(args), command=shlex.join(["graspclip", *sys.argv[1:]]))
+    if args.report_only:
+        for name, path in bench.report().items():
+            print(f"  {name}: {path}")
+        return 0
     paths = bench.run()
     done = {k: len(v) for k, v in bench.stats.items()}
     print(f"trained {done['trained']} networks and {done['heads']} image-text heads, ran {done['evaluated']} "
