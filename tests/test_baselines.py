@@ -31,13 +31,6 @@ def _one_thread():
         yield
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _ieee_floats_afterwards():
-    """Training and loading a model turn flush-to-zero on for the whole process (graspclip.models.runtime);
-    turn it off after this module, so later modules' property tests (hypothesis) see IEEE floats."""
-    yield
-    torch.set_flush_denormal(False)
-
 
 def tiny(cls=GraspCLIP, seed: int = 0, **overrides) -> GraspCLIP:
     with torch.random.fork_rng():

@@ -72,13 +72,6 @@ def _one_thread():
         yield
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _ieee_floats_afterwards():
-    """Training and loading a model turn flush-to-zero on for the whole process (graspclip.models.runtime);
-    turn it off after this module, so later modules' property tests (hypothesis) see IEEE floats."""
-    yield
-    torch.set_flush_denormal(False)
-
 
 def test_first_run_trains_every_network_and_evaluates_every_method(first):
     _, out, bench = first

@@ -11,25 +11,16 @@ runs every method for a few steps: a check that everything runs, not numbers.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
+
+from . import key_value
 
 NAME = "benchmark"
 HELP = "Reproduce the paper's perception tables (baselines and ablations)."
 S = argparse.SUPPRESS  # flags not given stay out of the namespace, so --quick's defaults can apply
 DEFAULT_OUT = "results"
-
-
-def _option(text: str) -> tuple[str, object]:
-    key, sep, value = text.partition("=")
-    if not sep or not key:
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        return key, value
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -57,7 +48,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=S, help="training, TAG's choice, the head (default 0)")
     parser.add_argument("--preset", default=S, help="model size preset (default cpu)")
     parser.add_argument("--encoder", default=S, help="frozen encoders: offline (default) or clip-rn50")
-    parser.add_argument("--encoder-option", dest="encoder_options", type=_option, action="append", default=S,
+    parser.add_argument("--encoder-option", dest="encoder_options", type=key_value, action="append", default=S,
                         metavar="KEY=VALUE", help="encoder option, e.g. weights=openai (repeatable)")
     parser.add_argument("--qualitative", type=int, default=S,
                         help=f"examples in qualitative.png (default {QUALITATIVE_SAMPLES}; 0: none)")

@@ -15,23 +15,14 @@ generated samples into every epoch::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
+
+from . import key_value
 
 NAME = "train"
 HELP = "Train GraspCLIP (or a baseline) on a dataset split."
 S = argparse.SUPPRESS  # flags not given stay out of the namespace, so they cannot override a config file
-
-
-def _option(text: str) -> tuple[str, object]:
-    key, sep, value = text.partition("=")
-    if not sep or not key:
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        return key, value
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -56,7 +47,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     m = parser.add_argument_group("model")
     m.add_argument("--preset", default=S, help="model size preset: cpu (default) or paper")
     m.add_argument("--encoder", default=S, help="frozen encoders: offline (default), clip-rn50, random")
-    m.add_argument("--encoder-option", dest="encoder_options", type=_option, action="append", default=S,
+    m.add_argument("--encoder-option", dest="encoder_options", type=key_value, action="append", default=S,
                    metavar="KEY=VALUE", help="encoder option, e.g. weights=openai (repeatable)")
     m.add_argument("--fusion", nargs="+", default=S, metavar="KIND",
                    help="grounding per stage, e.g. cog fag (default), cog cog, fag")
