@@ -202,3 +202,15 @@ def test_pixel_iou_success_in_the_images_own_frame(cornell):
     assert 0.0 <= report.pixel["success"].rate <= report.pixel["j_at_k"].rate <= 1.0
     assert "GR-ConvNet-comparable" in report.format()
     assert evaluate(tiny_model(cls=GraspCLIP), cornell, "object_wise", top_k=2, pixel_iou=False).pixel is None
+
+
+def test_validation_uses_the_val_side_where_a_split_has_one(cornell, generated, tmp_path):
+    """Picking RUN/best must never look at the test side when the dataset offers a val side."""
+    from graspclip.data.importers import import_dataset as do_import
+    from graspclip.train.build import validation_side
+    from test_import_sources import make_ocid_vlg
+
+    do_import("ocid-vlg", make_ocid_vlg(tmp_path / "src"), tmp_path / "ocid")
+    assert validation_side(config(tmp_path, "a", tmp_path / "ocid", split="unique")) == "val"
+    assert validation_side(config(tmp_path, "b", cornell)) == "test"
+    assert validation_side(config(tmp_path, "c", generated, split="scene")) == "test"

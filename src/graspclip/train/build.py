@@ -66,6 +66,21 @@ def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
     return MixedDataset(primary, grasp_dataset(cfg.mix_data, cfg.mix_split), cfg.mix_ratio, cfg.seed)
 
 
+VALIDATION_SIDES = ("val", "test")  # validate on a split's val side where it has one (imported datasets)
+
+
+def validation_side(cfg: TrainConfig) -> str:
+    """Where a run validates (and picks RUN/best): the split's ``val`` side when the dataset has
+    one, so that choosing a checkpoint never looks at the test side; else ``test`` (generated
+    datasets have no val side; their validation is a progress report, and the shipped model is
+    the final step's, not the best)."""
+    from ..data.format import read_manifest
+    from ..data.splits import dataset_splits
+
+    sides = dataset_splits(read_manifest(cfg.data)).get(cfg.split, ())
+    return next((side for side in VALIDATION_SIDES if side in sides), "test")
+
+
 def save_model(model: nn.Module, directory: Path, info: dict) -> None:
     """``save_pretrained`` into a fresh temporary directory, then swapped into place."""
     tmp = fresh_directory(directory.with_name(directory.name + ".tmp"))

@@ -41,7 +41,7 @@ from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import evaluate
 from ..models.runtime import flushed_denormals
-from .build import build_model, open_dataset, save_model, trainable_parameters
+from .build import build_model, open_dataset, save_model, trainable_parameters, validation_side
 from .cache import FeatureCache
 from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
 from .config import TrainConfig
@@ -183,7 +183,7 @@ class Trainer:
             raise GraspclipError(f"the {cfg.split} split has no training samples in {cfg.data}")
         eval_ds = self.eval_data
         if eval_ds is None and self.validate_enabled and cfg.data:
-            eval_ds = open_dataset(cfg, model, "test")
+            eval_ds = open_dataset(cfg, model, validation_side(cfg))
         if not self.validate_enabled or (eval_ds is not None and len(eval_ds) == 0):
             eval_ds = None
         sampler = ResumableSampler(len(train_ds), seed=cfg.seed, rank=info.rank, world_size=info.world_size)
@@ -322,12 +322,12 @@ class Trainer:
         return means[0]
 
     def _validate(self, s: _Session) -> None:
-        """Rank 0 evaluates on the test side (the others wait); a new best is saved to RUN/best."""
+        """Rank 0 evaluates on the validation side (the others wait); a new best is saved to RUN/best."""
         state = s.state
         if s.info.is_main:
             with preserved_rng():
-                report = evaluate(s.model, s.eval_ds, self.config.split, "test", max_samples=self.config.eval_samples,
-                                  features=s.features)
+                report = evaluate(s.model, s.eval_ds, self.config.split, getattr(s.eval_ds, "side", "test"),
+                                  max_samples=self.config.eval_samples, features=s.features)
             if s.log is not None:  # None only when a finished run is resumed just to finalise it
                 s.log.log(state.step, {"val_success": report.success.rate, "val_ci_low": report.success.ci_low,
                                        "val_ci_high": report.success.ci_high, "val_j_at_k": report.j_at_k.rate,
