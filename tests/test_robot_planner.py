@@ -10,7 +10,7 @@ import pytest
 from graspclip.grasp import Grasp
 from graspclip.robot.calibration import Calibration
 from graspclip.robot.gripper import SPEC
-from graspclip.robot.planner import DepthScene, plan_grasp
+from graspclip.robot.planner import APPROACH_CLEARANCE_M, DepthScene, plan_grasp
 from graspclip.robot.transforms import project_to_image
 
 SIZE, F, HEIGHT = 320, 400.0, 0.8  # a straight-down camera 0.8 m above the table, 2 mm per pixel
@@ -68,11 +68,28 @@ def test_plan_fails_when_a_finger_would_land_on_a_neighbour():
     assert clear.ok, clear.reason
 
 
-def test_a_grasp_narrower_than_the_part_cannot_be_planned():
+def test_the_hand_opens_wider_than_predicted_where_the_neighbours_allow():
     calib = _calib()
+    # 12 mm predicted on a 20 mm bar: the fingers would land on the bar itself; 32 mm clears it.
     narrow = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.012),
                         DepthScene(_scene([HANDLE]), calib))
-    assert not narrow.ok and "pads would not hold it" in narrow.reason
+    assert narrow.ok, narrow.reason
+    assert narrow.plan.pose.width == pytest.approx(0.012 + APPROACH_CLEARANCE_M, abs=1e-3)
+    # A tall block 4 mm beyond a 30 mm opening's finger: the wider approach would hit it, the
+    # predicted opening still fits, and is what the plan uses.
+    block = (-0.03, 0.03, 0.015 + 0.004 + calib.finger_thickness_m, 0.06, 0.06)
+    near = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.03),
+                      DepthScene(_scene([HANDLE, block]), calib))
+    assert near.ok, near.reason
+    assert near.plan.pose.width == pytest.approx(0.03, abs=1e-3)
+
+
+def test_a_grasp_the_part_does_not_fit_cannot_be_planned():
+    calib = _calib()
+    wide_bar = (-0.10, 0.10, -0.06, 0.06, 0.02)  # 120 mm across: wider than the 85 mm stroke
+    result = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.08),
+                        DepthScene(_scene([wide_bar]), calib))
+    assert not result.ok and "pads would not hold it" in result.reason
 
 
 def test_palm_clears_a_tall_part_and_limits_the_depth():

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-CHECK_VERSION = 1  # bump when the check itself changes, to invalidate cached results
+CHECK_VERSION = 2  # bump when the check itself changes (2: the planner's approach clearance), to invalidate cached results
 DEFAULT_IMAGE_SIZE = 160  # the camera only has to show one object
 
 
@@ -105,8 +105,10 @@ class GraspLabelChecker:
         self.seed = seed
         self._generator = generator
         self._results: dict[str, tuple[str, list[GraspCheck]]] = {}
+        stored = {}
         if self.cache_path and self.cache_path.is_file():
             stored = json.loads(self.cache_path.read_text(encoding="utf-8"))
+        if stored.get("version") == CHECK_VERSION:  # results of another check version are recomputed
             for iid, entry in stored.get("instances", {}).items():
                 self._results[iid] = (entry["fingerprint"], [GraspCheck(**c) for c in entry["checks"]])
 

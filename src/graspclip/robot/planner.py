@@ -39,6 +39,12 @@ TABLE_PERCENTILE = 5.0  # without a calibrated table height: this percentile of 
 LIFT_HEIGHT_M = 0.15
 LOCAL_RADIUS_M = 0.25  # the hand (palm diagonal ~0.12 m) plus the ray's sweep over the heights searched
 AIM_STEP_M = 0.002  # resolution of the search along the grasp centre's viewing ray
+# The hand approaches this much wider than the predicted opening (when the fingers then clear the
+# neighbours; else at the opening itself) and closes, force-limited, until contact: predicted
+# widths are a few mm off, and a finger landing on the part's own edge would stop the approach.
+# Measured on `graspclip sim --model shipped --all --trials 20`: half of the single-object Plan
+# failures were fingers on the target itself ("cannot get below z = ...") at the exact width.
+APPROACH_CLEARANCE_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -173,29 +179,47 @@ def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[Gripper
     return consistent + [seen] + ([straddled] if straddled is not None else [])
 
 
+def _first_feasible(candidates, scene: DepthScene, opening: float, spec: GripperSpec, calib: Calibration,
+                    failures: list[str]):
+    """(pose, fingertip z, part top) of the first height along the ray with a feasible approach,
+    or None with the first candidate's reason appended to ``failures``."""
+    reasons = []
+    for pose in candidates:
+        tip, top, why = _fingertip_height(scene, pose.position, pose.yaw, opening, spec, calib)
+        need = min(MIN_PAD_OVERLAP_M, MIN_PAD_OVERLAP_FRACTION * (top - scene.table_z))
+        if tip <= top - need:
+            return pose, tip, top
+        reasons.append(f"the fingertips cannot get below z = {tip * 1000:.0f} mm ({why}), but the part between "
+                       f"the jaws tops out at {top * 1000:.0f} mm: the pads would not hold it")
+    failures.append(reasons[0] if reasons else "no approach height along the grasp's viewing ray")
+    return None
+
+
 def plan_grasp(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
                lift_height: float = LIFT_HEIGHT_M) -> PlanResult:
     """A collision-free top-down approach for an image grasp, or the reason there is none."""
     calib = scene.calib
     try:
         seen = camera_to_robot(image_to_camera(grasp, scene.depth_m, calib, "vertical"), calib)
-        opening = min(seen.width, spec.stroke)
         scene = scene.around(seen.position, LOCAL_RADIUS_M)
-        with warnings.catch_warnings():  # the opening was checked (and warned about) just above
-            warnings.simplefilter("ignore", StrokeWarning)
-            candidates = aim_candidates(grasp, scene, opening)
     except TransformError as exc:
         return PlanResult(None, str(exc))
     failures = []
-    for pose in candidates:  # the first height along the ray with a feasible approach wins
-        tip, top, why = _fingertip_height(scene, pose.position, pose.yaw, opening, spec, calib)
-        need = min(MIN_PAD_OVERLAP_M, MIN_PAD_OVERLAP_FRACTION * (top - scene.table_z))
-        if tip <= top - need:
+    # Wider first (see APPROACH_CLEARANCE_M), then the predicted opening itself.
+    for opening in dict.fromkeys(min(w, spec.stroke) for w in (seen.width + APPROACH_CLEARANCE_M, seen.width)):
+        try:
+            with warnings.catch_warnings():  # the opening was checked (and warned about) just above
+                warnings.simplefilter("ignore", StrokeWarning)
+                candidates = aim_candidates(grasp, scene, opening)
+        except TransformError as exc:
+            return PlanResult(None, str(exc))
+        found = _first_feasible(candidates, scene, opening, spec, calib, failures)
+        if found is not None:
             break
-        failures.append(f"the fingertips cannot get below z = {tip * 1000:.0f} mm ({why}), but the part between "
-                        f"the jaws tops out at {top * 1000:.0f} mm: the pads would not hold it")
     else:
-        return PlanResult(None, failures[0])
+        # The reason at the predicted opening: what a user can act on (the wider one is ours).
+        return PlanResult(None, failures[-1] if len(failures) > 1 else failures[0])
+    pose, tip, top = found
     closing = (tip + min(tip + spec.pad_length, top)) / 2
     position = np.array([pose.position[0], pose.position[1], tip])
     final = GripperPose(position, pose.quaternion, pose.yaw, opening,
