@@ -217,8 +217,8 @@ def plan_grasp(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
         if found is not None:
             break
     else:
-        # The reason at the predicted opening: what a user can act on (the wider one is ours).
-        return PlanResult(None, failures[-1] if len(failures) > 1 else failures[0])
+        # The reason at the predicted opening (the last tried): what a user can act on.
+        return PlanResult(None, failures[-1])
     pose, tip, top = found
     closing = (tip + min(tip + spec.pad_length, top)) / 2
     position = np.array([pose.position[0], pose.position[1], tip])
