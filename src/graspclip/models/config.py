@@ -32,8 +32,9 @@ _CPU_SCALE = 224 / 320  # the cpu preset's input size relative to the dataset's 
 # instruction vs another instruction of the same scene), cpu preset, beta 20: with text_norm 19.5
 # vs 8.0 % after 1000 steps, without it 6.0 vs 6.5 % after 500 (the earlier shipped model, beta 1
 # and no text_norm, 12.5 vs 12.5 % after 2200). text_norm: see fusion.text_norm. beta: the paper
-# gives no value; the location BCE, averaged over every pixel, starts ~20x smaller than the angle
-# and width terms, and it alone says which object and part the task wants.
+# gives no value; the location BCE, averaged over every pixel, was 5x smaller than the angle and
+# width terms at the start of that model's training and 15-20x smaller once the background was
+# learned, and it alone says which object and part the task wants.
 _LANGUAGE_DEFAULTS = dict(text_norm=True, beta=20.0)
 
 PRESETS: dict[str, dict] = {
