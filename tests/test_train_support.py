@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
 
 import torch
@@ -19,6 +18,7 @@ from graspclip.grasp import Grasp
 from graspclip.models import GraspCLIP, ModelConfig
 from graspclip.models.encoders import FrozenEncoder
 from graspclip.models.features import TextFeatures, VisualFeatures
+from test_models_support import one_thread
 
 INPUT = 64
 TOKENS = 12
@@ -117,16 +117,7 @@ class FakeGraspDataset(torch.utils.data.Dataset):
         return item
 
 
-@contextlib.contextmanager
-def single_thread():
-    """One intra-op thread: on a few shared cores, torch's default thread pool makes these tiny
-    models several times slower, not faster."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+single_thread = one_thread  # the name the training tests use
 
 
 def run_dir_tensors(path) -> dict[str, torch.Tensor]:
