@@ -87,9 +87,15 @@ def test_resume_refuses_other_settings_and_foreign_directories(ref_copy, tmp_pat
     with pytest.raises(GraspclipError, match="different settings"):
         generate_dataset(ref_copy, other, progress=False)
     manifest = json.loads((ref_copy / fmt.MANIFEST).read_text())
-    manifest.update(complete=False, library={**manifest["library"], "fingerprint": "0" * 64})
+    library = manifest["library"]
+    manifest.update(complete=False, library={**library, "fingerprint": "0" * 64})
     fmt.write_json_atomic(ref_copy / fmt.MANIFEST, manifest)  # as if started with another library
     with pytest.raises(GraspclipError, match="different object library or ontology"):
+        generate_dataset(ref_copy, reference_config(), progress=False)
+    manifest["library"] = library
+    manifest["software"] = {**manifest["software"], "mujoco": "0.0.1"}  # as if started with another MuJoCo
+    fmt.write_json_atomic(ref_copy / fmt.MANIFEST, manifest)
+    with pytest.raises(GraspclipError, match=r"started with .*'mujoco': '0\.0\.1'"):
         generate_dataset(ref_copy, reference_config(), progress=False)
     foreign = tmp_path / "foreign"
     foreign.mkdir()
@@ -202,6 +208,9 @@ def test_stats_report_table_one(ref, capsys):
     assert cli_main(["data", "stats", str(ref)]) == 0
     table = capsys.readouterr().out
     assert "Num of categories" in table and "category_task" in table
+    import mujoco  # here, not at the top: importing it before MUJOCO_GL is set picks the wrong GL
+
+    assert stats["software"]["mujoco"] == mujoco.__version__ and f"mujoco {mujoco.__version__}" in table
 
 
 def test_cli_show_sheet_and_verify(ref, tmp_path, capsys):

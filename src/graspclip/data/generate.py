@@ -129,8 +129,17 @@ def _check_labels(out: Path, plans: list[ScenePlan], log) -> str:
     return str(out / CHECKS_FILE)
 
 
+def _software() -> dict:
+    """The libraries the bytes depend on: MuJoCo's physics settles objects and its renderer draws them,
+    and both change between MuJoCo releases (4.0.1 and 4.1.0 give different scenes for one seed)."""
+    import mujoco
+    import numpy
+
+    return {"mujoco": mujoco.__version__, "numpy": numpy.__version__}
+
+
 def _header(config: GenerateConfig) -> dict:
-    """The manifest's part that exists before rendering (plans, partition, settings)."""
+    """The manifest's part that exists before rendering (plans, partition, settings, software)."""
     instances, tasks_for, library_summary = _tables()
     partition = make_partition(config.seed, instances, tasks_for)
     plans = plan_scenes(config.seed, config.n_scenes, partition, instances, tasks_for, config.clutter_mix)
@@ -143,6 +152,7 @@ def _header(config: GenerateConfig) -> dict:
         "library": library_summary,
         "partition": partition.to_dict(),
         "plans": [p.to_dict() for p in plans],
+        "software": _software(),
     }
 
 
@@ -151,6 +161,12 @@ _RESUME_KEYS = ("format_version", "generator_version", "seed", "config", "librar
 
 
 def _check_resumable(out: Path, old: dict, new: dict) -> None:
+    # A dataset half made with one MuJoCo and half with another is reproducible by no one; a complete
+    # one is returned as it is. (Manifests older than this key carry no record to compare.)
+    if not old.get("complete") and "software" in old and old["software"] != new["software"]:
+        raise GraspclipError(
+            f"{out} was started with {old['software']} and this environment has {new['software']}; "
+            "resume it with the original versions, or start a new --out directory")
     for key in _RESUME_KEYS:
         if old.get(key) != new[key]:
             what = {"seed": "settings", "config": "settings",

@@ -72,6 +72,7 @@ def dataset_stats(root: str | os.PathLike) -> dict:
         "generator_version": manifest["generator_version"],
         "seed": manifest["seed"],
         "image_size": manifest["config"]["image_size"],
+        "software": manifest.get("software", {}),  # absent from manifests written before it was recorded
         "library": manifest["library"],
         "heldout": {"instances": len(part["heldout_instances"]), "categories": len(part["heldout_categories"]),
                     "category_task_pairs": len(part["heldout_pairs"])},
@@ -174,6 +175,7 @@ def format_table(stats: dict) -> str:
                               f"(mean {stats['objects_per_scene']['mean']:.2f})"),
         ("Clutter", ", ".join(f"{k} {v}" for k, v in stats["clutter"].items())),
         ("Samples", str(stats["samples"])),
+        ("Made with", ", ".join(f"{k} {v}" for k, v in stats["software"].items()) or "(not recorded)"),
     ]
     width = max(len(k) for k, _ in rows)
     lines = [f"{k:<{width}}  {v}" for k, v in rows]
