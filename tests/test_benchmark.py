@@ -134,6 +134,7 @@ def test_report_has_the_papers_numbers_provenance_and_pictures(first):
     assert manifest in text and "Git commit" in text and "held-out templates" in text
     assert "graspclip benchmark --data" in text  # the equivalent command
     assert "upper bound" in text and "contrastive image-text head" in text
+    assert "## Targets" in text and "- scene: " in text and "Observed, best first" in text
     for name in ("perception.png", "qualitative.png"):
         with Image.open(out / name) as im:
             assert im.size[0] > 100 and im.size[1] > 100
