@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -98,6 +99,19 @@ def test_resume_redoes_only_what_is_missing_or_stale(first, tmp_path):
     other = run(tiny_config(data, out, eval_limit=EVAL_LIMIT - 1, methods=("tag",), splits=("category-task",)))
     assert other.stats["trained"] == [] and len(other.stats["evaluated"]) == 2  # a new limit: stored ones are stale
     run(tiny_config(data, out))  # the module's other tests read the full report
+
+
+def test_qualitative_page_is_redrawn_when_drawn_from_other_data(first):
+    data, out, _ = first
+    page, drawn_from = out / "qualitative.png", out / "qualitative.json"
+    record = json.loads(drawn_from.read_text())
+    assert record["manifest_sha256"] == hashlib.sha256((data / "manifest.json").read_bytes()).hexdigest()
+    kept = page.stat().st_mtime_ns
+    run(tiny_config(data, out))
+    assert page.stat().st_mtime_ns == kept  # same data and settings: kept
+    drawn_from.write_text(json.dumps({**record, "manifest_sha256": "0" * 64}))  # as if drawn from other data
+    run(tiny_config(data, out))
+    assert page.stat().st_mtime_ns != kept and json.loads(drawn_from.read_text()) == record
 
 
 def test_report_only_rewrites_the_report_from_stored_results(first):

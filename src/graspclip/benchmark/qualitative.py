@@ -13,8 +13,13 @@ from ..baselines.registry import get_method
 from ..grasp import Grasp
 from ..metrics import grasp_success
 from .chart import load_font
-from .layout import save_png
+from ..data.format import write_json_atomic
+from .layout import read_json, save_png
+from .provenance import manifest_sha256
 from .report import QUALITATIVE_FILE
+
+# What the page was drawn from, beside it: a page from other data or settings is redrawn, not kept.
+DRAWN_FROM_FILE = "qualitative.json"
 
 SCALE = 1.5  # panels drawn at 1.5 x the model's input size, so thin grasps stay visible
 PAIRS_PER_ROW = 2
@@ -74,7 +79,8 @@ def draw_page(batch: dict, ours: list[list[Grasp]], theirs: list[list[Grasp]], b
 
 
 def write_qualitative(bench) -> Path | None:
-    """OUT/qualitative.png on the scene split (else the first split); kept if it exists already."""
+    """OUT/qualitative.png on the scene split (else the first split); kept if it was drawn from the same
+    dataset and settings (OUT/qualitative.json says which), redrawn otherwise."""
     from ..data.dataset import collate_grasp_batch
     from ..evaluate import evenly_spaced, predict_grasps
 
@@ -82,9 +88,12 @@ def write_qualitative(bench) -> Path | None:
     path = bench.layout.report(QUALITATIVE_FILE)
     if cfg.qualitative == 0 or not {"graspclip", "og+tag"} <= set(cfg.methods):
         return None
-    if path.is_file():
-        return path
     split = "scene" if "scene" in cfg.splits else cfg.splits[0]
+    drawn_from = {"manifest_sha256": manifest_sha256(cfg.data), "split": split, "samples": cfg.qualitative,
+                  "settings": cfg.result_settings()}
+    sidecar = bench.layout.report(DRAWN_FROM_FILE)
+    if path.is_file() and read_json(sidecar) == drawn_from:
+        return path
     method = get_method("og+tag")
     graspclip, tag = bench.network("graspclip", split), bench.network("tag", split)
     og = bench.predictor(method, tag, split)
@@ -92,4 +101,6 @@ def write_qualitative(bench) -> Path | None:
     batch = collate_grasp_batch([data[i] for i in evenly_spaced(len(data), cfg.qualitative)])
     ours = predict_grasps(graspclip.eval(), batch["image"], batch["instruction"], top_k=1)
     theirs = og.eval().predict_samples(batch, top_k=1)
-    return save_png(draw_page(batch, ours, theirs, og.winning_boxes(batch)), path)
+    saved = save_png(draw_page(batch, ours, theirs, og.winning_boxes(batch)), path)
+    write_json_atomic(sidecar, drawn_from)  # after the picture: a crash between the two only redraws it
+    return saved
