@@ -131,11 +131,12 @@ def _check_labels(out: Path, plans: list[ScenePlan], log) -> str:
 
 def _software() -> dict:
     """The libraries the bytes depend on: MuJoCo's physics settles objects and its renderer draws them,
-    and both change between MuJoCo releases (4.0.1 and 4.1.0 give different scenes for one seed)."""
-    import mujoco
-    import numpy
+    and both change between MuJoCo releases (4.0.1 and 4.1.0 give different scenes for one seed).
+    Read from the installed metadata: importing mujoco here, before a worker sets MUJOCO_GL, would fix
+    the wrong GL backend for the whole process."""
+    from importlib.metadata import version
 
-    return {"mujoco": mujoco.__version__, "numpy": numpy.__version__}
+    return {name: version(name) for name in ("mujoco", "numpy")}
 
 
 def _header(config: GenerateConfig) -> dict:
