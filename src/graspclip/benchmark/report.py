@@ -20,7 +20,7 @@ from .config import BenchmarkConfig
 from .defaults import SPLIT_LABELS
 from .layout import Layout, read_json, save_png
 from .paper import PaperNumbers, paper_numbers
-from .targets import target_lines
+from .targets import MAIN, target_lines
 
 CSV_COLUMNS = ("method", "split", "n", "success", "ci_low", "ci_high", "j5")
 CSV_FILES = {"train": "perception.csv", "heldout": "perception_heldout.csv"}
@@ -151,7 +151,7 @@ def markdown(layout: Layout, config: BenchmarkConfig, results: list[Result], pap
     if table3:
         out += ["## Table III: ablations", "", *_table(results, table3, splits, "train", paper, "III"), ""]
     if table1 and table3:
-        out += ["## Targets", "", *target_lines(results, splits, [m for m in table1 if m != "graspclip"]), ""]
+        out += ["## Targets", "", *target_lines(results, splits, [m for m in table1 if m != MAIN]), ""]
     if "heldout" in config.templates:
         out += ["## Instructions from the 16 held-out templates", "",
                 *_table(results, [m for m in METHODS if m in config.methods], splits, "heldout", None, None), ""]
