@@ -13,6 +13,8 @@ the table), raised as far as needed so that
 then accepts the plan only if the pads still reach far enough down the part between the jaws.
 A planar grasp only fixes the viewing ray of its centre: :func:`aim_candidates` lists where
 along that ray the grasp may be, and the first of those with a feasible approach is planned.
+This is the strict protocol's planner (the grasp as predicted); :mod:`graspclip.robot.search`
+builds the robot stack's search around the prediction from the same checks.
 """
 
 from __future__ import annotations
@@ -42,8 +44,6 @@ AIM_STEP_M = 0.002  # resolution of the search along the grasp centre's viewing 
 # The hand approaches this much wider than the predicted opening (when the fingers then clear the
 # neighbours; else at the opening itself) and closes, force-limited, until contact: predicted
 # widths are a few mm off, and a finger landing on the part's own edge would stop the approach.
-# Measured on `graspclip sim --model shipped --all --trials 20`: half of the single-object Plan
-# failures were fingers on the target itself ("cannot get below z = ...") at the exact width.
 APPROACH_CLEARANCE_M = 0.02
 
 
@@ -67,6 +67,8 @@ class GraspPlan:
 class PlanResult:
     plan: GraspPlan | None
     reason: str = ""  # why no plan exists
+    limit: str = ""  # what stopped the fingertips (ApproachDepth.limit); "" for other failures
+    blocker: np.ndarray | None = None  # (3,) robot-frame point that stopped them, where one did
 
     @property
     def ok(self) -> bool:
@@ -100,42 +102,103 @@ class DepthScene:
         """Height of the highest seen surface in a horizontal rectangle of the gripper frame
         (u along the closing axis, v across it), ignoring up to MIN_OBSTACLE_POINTS - 1 outliers;
         -inf when the rectangle holds too few points."""
+        return GripperFrame(self, centre, yaw).top(u_range, v_half)[0]
+
+
+class GripperFrame:
+    """A scene's points in the horizontal gripper frame at one TCP x, y and yaw, computed once
+    for the several rectangles (fingers, palm, jaws; several openings) asked about there.
+
+    ``bounds`` = (u_half, v_half) keeps only the points inside that rectangle: every question
+    about the hand's own footprint then reads a few thousand points instead of the whole image."""
+
+    def __init__(self, ds: DepthScene, centre: np.ndarray, yaw: float,
+                 bounds: tuple[float, float] | None = None) -> None:
         c, s = np.cos(yaw), np.sin(yaw)
-        d = self.points[:, :2] - centre[:2]
+        d = ds.points[:, :2] - centre[:2]
         u = d[:, 0] * c + d[:, 1] * s
-        v = -d[:, 0] * s + d[:, 1] * c
-        z = self.points[(u >= u_range[0]) & (u <= u_range[1]) & (np.abs(v) <= v_half), 2]
-        if z.size < MIN_OBSTACLE_POINTS:
-            return -np.inf
-        return float(np.partition(z, z.size - MIN_OBSTACLE_POINTS)[z.size - MIN_OBSTACLE_POINTS])
+        abs_v = np.abs(-d[:, 0] * s + d[:, 1] * c)
+        if bounds is None:
+            self.points, self.u, self.abs_v = ds.points, u, abs_v
+        else:
+            keep = (np.abs(u) <= bounds[0]) & (abs_v <= bounds[1])
+            self.points, self.u, self.abs_v = ds.points[keep], u[keep], abs_v[keep]
+        self._asked: dict[tuple, tuple[float, np.ndarray | None]] = {}  # the palm's is asked once per opening
+
+    def top(self, u_range: tuple[float, float], v_half: float) -> tuple[float, np.ndarray | None]:
+        """(height, robot-frame point) of :meth:`DepthScene.top_in_rect`'s surface; (-inf, None)
+        when the rectangle holds too few points."""
+        key = (*u_range, v_half)
+        if key not in self._asked:
+            self._asked[key] = self._top(u_range, v_half)
+        return self._asked[key]
+
+    def _top(self, u_range: tuple[float, float], v_half: float) -> tuple[float, np.ndarray | None]:
+        idx = np.flatnonzero((self.u >= u_range[0]) & (self.u <= u_range[1]) & (self.abs_v <= v_half))
+        if idx.size < MIN_OBSTACLE_POINTS:
+            return -np.inf, None
+        z = self.points[idx, 2]
+        k = np.argpartition(z, z.size - MIN_OBSTACLE_POINTS)[z.size - MIN_OBSTACLE_POINTS]
+        return float(z[k]), self.points[idx[k]]
 
 
-def _fingertip_height(ds: DepthScene, centre: np.ndarray, yaw: float, opening: float,
-                      spec: GripperSpec, calib: Calibration) -> tuple[float, float, str]:
-    """(fingertip z, top z between the jaws, what limits the fingertip) at one TCP x, y."""
+def hand_bounds(spec: GripperSpec, calib: Calibration) -> tuple[float, float]:
+    """(u_half, v_half) of the rectangle holding every footprint :func:`approach_at` reads, at
+    any opening up to the stroke: the palm's and the fingers'."""
+    px, py, _ = spec.palm_size
+    m = FOOTPRINT_MARGIN_M
+    return (max(px / 2, spec.stroke / 2 + calib.finger_thickness_m) + m,
+            max(py / 2, calib.jaw_size_m / 2) + m)
+
+
+@dataclass(frozen=True)
+class ApproachDepth:
+    """How deep the fingertips can go at one TCP x, y, yaw and opening, and what stops them."""
+
+    tip: float  # fingertip z
+    top: float  # top z of what lies between the jaws
+    limit: str  # the binding limit (a key of the limits in :func:`approach_at`)
+    blocker: np.ndarray | None  # the seen point behind a finger or palm limit
+
+    def feasible(self, table_z: float) -> bool:
+        """The pads reach far enough down the part between the jaws."""
+        return self.tip <= self.top - min(MIN_PAD_OVERLAP_M, MIN_PAD_OVERLAP_FRACTION * (self.top - table_z))
+
+    def reason(self) -> str:
+        return (f"the fingertips cannot get below z = {self.tip * 1000:.0f} mm ({self.limit}), but the part between "
+                f"the jaws tops out at {self.top * 1000:.0f} mm: the pads would not hold it")
+
+
+FINGER_LIMIT, PALM_LIMIT = "an obstacle under a finger", "something under the palm"
+
+
+def approach_at(ds: DepthScene, frame: GripperFrame, opening: float, spec: GripperSpec,
+                calib: Calibration) -> ApproachDepth:
+    """The fingertip height at one TCP x, y (``frame``) and opening."""
     m = FOOTPRINT_MARGIN_M
     half = opening / 2
     t = calib.finger_thickness_m
     pad_half = calib.jaw_size_m / 2 + m
-    fingers = max(ds.top_in_rect(centre, yaw, (half, half + t + m), pad_half),
-                  ds.top_in_rect(centre, yaw, (-half - t - m, -half), pad_half))
+    fingers, finger_point = max(frame.top((half, half + t + m), pad_half),
+                                frame.top((-half - t - m, -half), pad_half), key=lambda r: r[0])
     if fingers <= ds.table_z + TABLE_TOLERANCE_M:
         fingers = -np.inf  # only table under the fingers: the table limit below applies
     px, py, _ = spec.palm_size
-    palm = ds.top_in_rect(centre, yaw, (-px / 2 - m, px / 2 + m), py / 2 + m)
-    top = max(ds.top_in_rect(centre, yaw, (-half, half), calib.jaw_size_m / 2), ds.table_z)
+    palm, palm_point = frame.top((-px / 2 - m, px / 2 + m), py / 2 + m)
+    top = max(frame.top((-half, half), calib.jaw_size_m / 2)[0], ds.table_z)
     # Unless something is in the way, centre the pads on the part, assumed to reach from the
     # table to its seen top: deep enough to hold a lying bottle below its equator, not so deep
     # that only the pads' top edge touches a handle that rises off the table.
     limits = {"the part's mid-height": (top + ds.table_z) / 2 - spec.pad_length / 2,
               "the table": ds.table_z + FINGERTIP_CLEARANCE_M,
-              "an obstacle under a finger": fingers + OBSTACLE_CLEARANCE_M,
-              "something under the palm": palm - spec.finger_length + OBSTACLE_CLEARANCE_M}
+              FINGER_LIMIT: fingers + OBSTACLE_CLEARANCE_M,
+              PALM_LIMIT: palm - spec.finger_length + OBSTACLE_CLEARANCE_M}
     why = max(limits, key=limits.get)
-    return limits[why], top, why
+    blocker = {FINGER_LIMIT: finger_point, PALM_LIMIT: palm_point}.get(why)
+    return ApproachDepth(limits[why], top, why, blocker)
 
 
-def _pose_at_height(grasp: Grasp, z: float, calib: Calibration) -> GripperPose:
+def pose_at_height(grasp: Grasp, z: float, calib: Calibration) -> GripperPose:
     """The top-down pose whose centre is where the grasp centre's viewing ray reaches height z."""
     depth = depth_at_height(grasp.x, grasp.y, z, calib)
     return camera_to_robot(image_to_camera(grasp, None, calib, "vertical", centre_depth=depth), calib)
@@ -166,13 +229,13 @@ def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[Gripper
     straddled: GripperPose | None = None
     last = np.inf
     for h in np.arange(highest, ds.table_z - AIM_STEP_M / 2, -AIM_STEP_M):
-        pose = _pose_at_height(grasp, float(h), calib)
+        pose = pose_at_height(grasp, float(h), calib)
         top = _top_between_jaws(ds, pose, opening)
         if top <= ds.table_z + TABLE_TOLERANCE_M:
             continue  # nothing but table between the jaws here
         mid = (top + ds.table_z) / 2
         if abs(mid - h) <= AIM_STEP_M and last - h > 2 * AIM_STEP_M:  # one per run of consistent heights
-            consistent.append(_pose_at_height(grasp, mid, calib))
+            consistent.append(pose_at_height(grasp, mid, calib))
             last = h
         if straddled is None and top >= h - AIM_STEP_M:
             straddled = pose
@@ -180,19 +243,34 @@ def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[Gripper
 
 
 def _first_feasible(candidates, scene: DepthScene, opening: float, spec: GripperSpec, calib: Calibration,
-                    failures: list[str]):
-    """(pose, fingertip z, part top) of the first height along the ray with a feasible approach,
-    or None with the first candidate's reason appended to ``failures``."""
-    reasons = []
+                    failures: list[ApproachDepth]):
+    """(pose, approach) of the first height along the ray with a feasible approach, or None with
+    the first candidate's approach appended to ``failures``."""
+    tried = []
     for pose in candidates:
-        tip, top, why = _fingertip_height(scene, pose.position, pose.yaw, opening, spec, calib)
-        need = min(MIN_PAD_OVERLAP_M, MIN_PAD_OVERLAP_FRACTION * (top - scene.table_z))
-        if tip <= top - need:
-            return pose, tip, top
-        reasons.append(f"the fingertips cannot get below z = {tip * 1000:.0f} mm ({why}), but the part between "
-                       f"the jaws tops out at {top * 1000:.0f} mm: the pads would not hold it")
-    failures.append(reasons[0] if reasons else "no approach height along the grasp's viewing ray")
+        a = approach_at(scene, GripperFrame(scene, pose.position, pose.yaw), opening, spec, calib)
+        if a.feasible(scene.table_z):
+            return pose, a
+        tried.append(a)
+    failures.append(tried[0] if tried else None)
     return None
+
+
+def build_plan(pose: GripperPose, approach: ApproachDepth, opening: float, requested_width: float,
+               spec: GripperSpec, table_z: float, lift_height: float = LIFT_HEIGHT_M) -> GraspPlan:
+    """The plan for a feasible approach: TCP at the fingertip height, the pads closing on the part."""
+    tip, top = approach.tip, approach.top
+    closing = (tip + min(tip + spec.pad_length, top)) / 2
+    position = np.array([pose.position[0], pose.position[1], tip])
+    final = GripperPose(position, pose.quaternion, pose.yaw, opening,
+                        position - PREGRASP_OFFSET_M * top_down_rotation(pose.yaw)[:, 2], requested_width)
+    return GraspPlan(final, float(tip), float(closing), float(top), table_z, lift_height)
+
+
+def failure(approach: ApproachDepth | None) -> PlanResult:
+    if approach is None:
+        return PlanResult(None, "no approach height along the grasp's viewing ray")
+    return PlanResult(None, approach.reason(), approach.limit, approach.blocker)
 
 
 def plan_grasp(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
@@ -218,10 +296,6 @@ def plan_grasp(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
             break
     else:
         # The reason at the predicted opening (the last tried): what a user can act on.
-        return PlanResult(None, failures[-1])
-    pose, tip, top = found
-    closing = (tip + min(tip + spec.pad_length, top)) / 2
-    position = np.array([pose.position[0], pose.position[1], tip])
-    final = GripperPose(position, pose.quaternion, pose.yaw, opening,
-                        position - PREGRASP_OFFSET_M * top_down_rotation(pose.yaw)[:, 2], seen.requested_width)
-    return PlanResult(GraspPlan(final, float(tip), float(closing), float(top), scene.table_z, lift_height))
+        return failure(failures[-1])
+    pose, approach = found
+    return PlanResult(build_plan(pose, approach, opening, seen.requested_width, spec, scene.table_z, lift_height))
