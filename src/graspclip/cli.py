@@ -70,6 +70,8 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         if isinstance(exc, (GraspclipError, FileNotFoundError, PermissionError)):
             print(f"graspclip: error: {exc}", file=sys.stderr)
+        elif isinstance(exc, OSError) and exc.filename:  # the system refused a file (read-only, a folder, full)
+            print(f"graspclip: error: {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
         else:
             print(f"graspclip: unexpected error: {type(exc).__name__}: {exc} "
                   "(rerun with --verbose for the traceback)", file=sys.stderr)

@@ -28,15 +28,17 @@ def overlay(image: np.ndarray | Image.Image, grasps: Sequence[Grasp] = (),
             heatmap: np.ndarray | None = None, line_width: int = 2) -> Image.Image:
     """The image with ``heatmap`` (any size, resized to the image) blended in and ``grasps`` drawn.
 
-    The first grasp is drawn last and in ``BEST_COLOR`` so it stays on top.
+    The first grasp is drawn last and in ``BEST_COLOR`` so it stays on top. The heatmap is
+    coloured at its own size and blended in 8 bits by PIL: float arrays at the image's size cost
+    ~40 bytes a pixel (4.7 GB for an 8192 x 8192 image), this ~10.
     """
     base = image.convert("RGB") if isinstance(image, Image.Image) else Image.fromarray(np.asarray(image)).convert("RGB")
     if heatmap is not None:
-        heat = Image.fromarray(heatmap_rgb(heatmap)).resize(base.size, Image.BILINEAR)
-        weight = np.asarray(Image.fromarray((np.clip(heatmap, 0, 1) * 255).astype(np.uint8)).resize(
-            base.size, Image.BILINEAR), np.float32)[..., None] / 255.0 * HEATMAP_ALPHA
-        mixed = np.asarray(base, np.float32) * (1 - weight) + np.asarray(heat, np.float32) * weight
-        base = Image.fromarray(mixed.astype(np.uint8))
+        values = np.clip(np.asarray(heatmap, np.float32), 0.0, 1.0)
+        heat = Image.fromarray(heatmap_rgb(values)).resize(base.size, Image.BILINEAR)
+        weight = Image.fromarray(np.round(values * 255).astype(np.uint8)).resize(base.size, Image.BILINEAR)
+        weight = weight.point(lambda v: round(v * HEATMAP_ALPHA))  # a 256-entry lookup table, in place of floats
+        base = Image.composite(heat, base, weight)
     for rank in reversed(range(len(grasps))):
         color = BEST_COLOR if rank == 0 else OTHER_COLOR
         grasps[rank].draw(base, color=color, jaw_color=JAW_COLOR, line_width=line_width)

@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import GraspclipError
     from ..evaluate import evaluate
     from ..models import GraspCLIP
+    from ..models.serialization import check_saved_model
     from ..train.cache import FeatureCache
     from ..train.ddp import pick_device
 
@@ -53,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
         raise GraspclipError("no dataset given (--data DIR)")
     if args.limit is not None and args.limit < 1:
         raise GraspclipError(f"--limit must be >= 1, got {args.limit}")
+    check_saved_model(args.model)  # a bad model directory is named before the slow load
     model = GraspCLIP.from_pretrained(args.model).to(pick_device(args.device))
     features = FeatureCache(model, args.cache) if args.use_cache else None
     report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,

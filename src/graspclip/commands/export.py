@@ -21,7 +21,9 @@ def run(args) -> int:
         raise GraspclipError("`graspclip export` needs onnx and onnxruntime: pip install 'graspclip[onnx]'") from None
     from ..export.onnx_export import export_onnx
     from ..models.graspclip import GraspCLIP
+    from ..models.serialization import check_saved_model
 
+    check_saved_model(args.model)  # a bad model directory is named before the slow load
     out = export_onnx(GraspCLIP.from_pretrained(args.model), args.out)
     print(f"wrote {out} (visual.onnx, text.onnx, fusion.onnx, tokenizer.json, graspclip_onnx.json); "
           f"checked against PyTorch")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 
@@ -26,31 +27,60 @@ def grasps_json(grasps) -> dict:
                         "score": g.score} for g in grasps]}
 
 
+def is_blank(text: str) -> bool:
+    """True when an instruction has nothing to read: only spaces, control or format characters
+    (a NUL-filled string is as empty as a blank one). The CLI and the service share this test."""
+    return not any(c.isprintable() and not c.isspace() for c in text)
+
+
+def heatmap_for_overlay(transform, quality):
+    """The quality map over the original image, at no more than the map's own resolution.
+
+    The map holds no finer detail than its m x m pixels; the overlay enlarges it in 8 bits, where
+    a float map at the image's size is 256 MiB for an 8192 x 8192 image.
+    """
+    h, w = transform.original_size
+    scale = min(1.0, quality.shape[0] / max(h, w))
+    small = dataclasses.replace(transform, original_size=(max(1, round(h * scale)), max(1, round(w * scale))))
+    return small.map_to_original(quality)
+
+
 def run(args) -> int:
     from ..errors import GraspclipError
-    from ..images import load_image
+    from ..images import MIN_IMAGE_SIDE, load_image
+    from . import check_output_file
 
+    # Everything the command line names is checked before the model loads (seconds).
+    if is_blank(args.instruction):
+        raise GraspclipError("--instruction is empty; say what to grasp, e.g. 'pick up the mug'")
     if args.top_k < 1:
         raise GraspclipError(f"--top-k must be >= 1, got {args.top_k}")
     if args.onnx and args.model:
         raise GraspclipError("give --model or --onnx, not both")
-    image = load_image(args.image)
+    if args.out:
+        check_output_file(args.out)
+    image = load_image(args.image, min_side=MIN_IMAGE_SIDE)
     if args.onnx:  # the same encode_image / predict interface, without torch
         from ..export.onnx_runtime import OnnxGraspModel
 
         model = OnnxGraspModel.load(args.onnx)
     else:
         from ..models.graspclip import GraspCLIP
+        from ..models.serialization import check_saved_model
 
+        check_saved_model(args.model)
         model = GraspCLIP.from_pretrained(args.model)
     encoding = model.encode_image(image)
     grasps, maps = model.predict(encoding, args.instruction, top_k=args.top_k, return_maps=True)
+    if len(grasps) < args.top_k:  # the map has fewer distinct peaks than asked for
+        print(f"graspclip: note: found {len(grasps)} grasp(s) (distinct peaks of the quality map), fewer than "
+              f"--top-k {args.top_k}", file=sys.stderr)
     if args.out:
         from ..images import save_png_atomic
         from ..models.preprocess import to_rgb_uint8
         from ..viz import overlay
 
-        heat = encoding.transform.map_to_original(maps["quality"])
+        heat = heatmap_for_overlay(encoding.transform, maps["quality"])
         save_png_atomic(overlay(to_rgb_uint8(image), grasps, heat), args.out)
     if args.json:
         json.dump(grasps_json(grasps), sys.stdout, indent=2)

@@ -93,9 +93,13 @@ class ModelConfig:
         return GraspMapCodec.from_dict(self.codec)
 
     def validate(self) -> None:
+        from .config_checks import check_model_values
+
         def fail(msg):
             raise GraspclipError(f"invalid model config: {msg}")
 
+        # Types and ranges first: the checks below (and the network) assume them.
+        check_model_values(type(self), {f.name: getattr(self, f.name) for f in fields(self)}, fail)
         coarse, fine = normalise_fusion(self.fusion)
         if self.input_size <= 0 or self.input_size % STRIDE_HIGH:
             fail(f"input_size must be a positive multiple of {STRIDE_HIGH}, got {self.input_size}")
@@ -126,11 +130,19 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
+        from .config_checks import check_model_values
+
+        def fail(msg):
+            raise GraspclipError(f"invalid model config: {msg}")
+
         unknown = set(d) - {f.name for f in fields(cls)}
         if unknown:
             raise GraspclipError(f"unknown model config keys: {sorted(unknown)}")
+        values = {**_ABSENT_MEANS, **d}
+        # Before construction: __post_init__ turns lists into tuples, and tuple("abc") would pass.
+        check_model_values(cls, values, fail)
         try:
-            return cls(**{**_ABSENT_MEANS, **d})
+            return cls(**values)
         except (TypeError, ValueError) as exc:  # wrong value types in a hand-edited config.json
             raise GraspclipError(f"invalid model config: {exc}") from exc
 

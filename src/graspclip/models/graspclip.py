@@ -215,9 +215,11 @@ class GraspCLIP(nn.Module):
 
         ``encoder_options`` override the saved ones (e.g. a local CLIP weights file on this machine).
         """
+        from safetensors import SafetensorError
         from safetensors.torch import load_file
 
         from .runtime import flush_denormals
+        from .serialization import weights_error
 
         if directory is None:
             directory = shipped_model_dir()
@@ -232,7 +234,10 @@ class GraspCLIP(nn.Module):
         if encoder_options:
             config.encoder_options = {**config.encoder_options, **encoder_options}
         model = cls(config, encoder=encoder)
-        state = load_file(str(directory / WEIGHTS_NAME))
+        try:
+            state = load_file(str(directory / WEIGHTS_NAME))
+        except (SafetensorError, OSError) as exc:  # truncated or not safetensors: say which file
+            raise GraspclipError(weights_error(directory / WEIGHTS_NAME, exc)) from None
         expected = set(model.trainable_state_dict())
         missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)
         if missing or unexpected:
