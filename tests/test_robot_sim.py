@@ -13,9 +13,11 @@ pytest.importorskip("mujoco")
 from graspclip.grasp import Grasp, angle_difference  # noqa: E402
 from graspclip.ontology import load_ontology  # noqa: E402
 from graspclip.robot.calibration import calibration_from_scene  # noqa: E402
-from graspclip.robot.controller import SimRobot  # noqa: E402
+from graspclip.robot import trial as trial_module  # noqa: E402
+from graspclip.robot.controller import Execution, SimRobot  # noqa: E402
 from graspclip.robot.gripper import LEFT_JOINT, PREFIX, gripper_attachment  # noqa: E402
 from graspclip.robot.labels import GraspLabelChecker  # noqa: E402
+from graspclip.robot.outcomes import NOT_HELD  # noqa: E402
 from graspclip.robot.perception import perceive  # noqa: E402
 from graspclip.robot.planner import DepthScene, plan_grasp  # noqa: E402
 from graspclip.robot.predictors import OraclePredictor  # noqa: E402
@@ -40,11 +42,15 @@ def gen():
     g.close()
 
 
-@pytest.fixture(scope="module")
-def knife(gen):
+def _knife_world(gen):
     yaw = np.array([math.cos(KNIFE_YAW / 2), 0.0, 0.0, math.sin(KNIFE_YAW / 2)])
     return gen.generate_world(5, ["knife_00"], spawn_poses=[SpawnPose(np.array([0.05, -0.03, 0.003]), yaw)],
                               attachments=[gripper_attachment()])
+
+
+@pytest.fixture(scope="module")
+def knife(gen):
+    return _knife_world(gen)
 
 
 def test_the_parked_gripper_changes_nothing_in_the_scene(gen, knife):
@@ -111,6 +117,56 @@ def test_perception_reads_part_and_affordance(knife):
     assert not perceive(scene, Grasp(3, 3, 0, 5, 3), "cut", "knife", ont).ok  # the table
 
 
+def test_after_a_missed_lift_the_robot_looks_again_at_the_scene_as_it_is(gen):
+    """release_and_settle parks the hand out of view; the new image's segmentation follows the
+    scene generator's conventions (a miss leaves the knife where it was)."""
+    knife = _knife_world(gen)  # its own world: a SimRobot takes the world's state now as the settled one
+    scene = knife.scene
+    calib = calibration_from_scene(scene)
+    robot = SimRobot(knife, 1)
+    miss = plan_grasp(Grasp(12.0, 12.0, 0.0, 10.0, 6.0), DepthScene(calib.depth_to_metres(scene.depth), calib))
+    assert miss.ok, miss.reason  # a corner of the bare table: plannable, nothing to hold
+    assert robot.execute(miss.plan).held == ()
+    assert robot.release_and_settle(scene.config.settle_speed)
+    rgb, depth, geoms = gen.render(knife)
+    instance_seg, part_seg = robot.segmentation(geoms, scene.part_names)
+    assert np.array_equal(instance_seg, scene.instance_seg) and np.array_equal(part_seg, scene.part_seg)
+    assert np.nanmax(np.abs(depth - scene.depth)) < 1e-3  # the hand is out of view, the knife unmoved
+
+
+def test_an_empty_lift_gets_one_second_try_counted_apart(gen, monkeypatch):
+    """The first execution comes up empty (as if the part slipped out); the robot looks again,
+    asks the predictor again on the new image, and succeeds: a second-try success only."""
+    real_execute, calls, seen = SimRobot.execute, [], []
+
+    def first_one_empty(self, plan, on_frame=None, from_current=False):
+        calls.append(from_current)
+        return Execution(()) if len(calls) == 1 else real_execute(self, plan, on_frame, from_current)
+
+    monkeypatch.setattr(trial_module.SimRobot, "execute", first_one_empty)
+    oracle = OraclePredictor(0)
+
+    def predictor(obs):  # the oracle's grasps, without its no-second-look flag
+        seen.append((obs.rgb.astype(float), obs.scene.instance_seg))
+        return oracle(obs)
+
+    runner = TrialRunner(predictor, image_size=IMAGE, instances=("hammer_00",))
+    try:
+        r = runner.run(3, 1, "light")
+    finally:
+        runner.close()
+    assert r.strict.cause == NOT_HELD and not r.success
+    assert r.stack.cause == NOT_HELD and not r.stack_success  # the same plan: not executed twice
+    assert r.retry is not None and r.retry.success and r.retry_success
+    assert calls == [False, True]  # the second try starts from the world as the first left it
+    # It looked again: a new image of the same, untouched scene (the hammer has settled a little more).
+    (rgb0, seg0), (rgb1, seg1) = seen
+    assert np.mean(np.abs(rgb1 - rgb0)) < 1.0 and np.mean(seg1 == seg0) > 0.99
+    plain = TrialRunner(OraclePredictor(0), image_size=IMAGE, instances=("hammer_00",))
+    assert not plain.second_try  # the oracle's labels describe the first layout only
+    plain.close()
+
+
 def test_oracle_succeeds_on_single_object_trials(gen):
     """The robot side alone (transforms, planning, physics): with ground-truth grasps that pass the
     physical label check, >= 95 % of single-object trials (random pose, camera jitter) succeed."""
@@ -120,7 +176,9 @@ def test_oracle_succeeds_on_single_object_trials(gen):
         results = [runner.run(seed, 1, "light") for seed in range(ORACLE_TRIALS)]
     finally:
         runner.close()
-    failures = [(r.instance_ids, r.task, r.failed_stage, r.reason) for r in results if not r.success]
+    failures = [(r.instance_ids, r.task, r.strict.failed_stage, r.strict.reason) for r in results if not r.success]
     assert len({r.instance_ids[0] for r in results}) >= 8  # the pool is actually used
-    assert all(r.perc for r in results)  # ground truth is always on the right part
+    assert all(r.strict.perc for r in results)  # ground truth is always on the right part
     assert sum(r.success for r in results) >= MIN_ORACLE_SUCCESS * ORACLE_TRIALS, failures
+    # The robot stack differs from the strict protocol only where the strict plan failed.
+    assert all(r.stack_success for r in results if r.success) and all(r.retry is None for r in results)

@@ -8,6 +8,8 @@ NAME = "sim"
 HELP = "Run simulated robot grasping trials (Perception / Planning / Action)."
 DEFAULT_OUT = "results"
 CHECKS_JSON, CHECKS_CSV = "grasp_checks.json", "grasp_checks.csv"
+MEDIA_DIR = "sim_media"  # under OUT: one success and one failure animation per setting
+MEDIA_MAX_SIDE_PX, MEDIA_STRIDE = 160, 2  # small animations: a report shows eight of them
 
 
 def configure(parser) -> None:
@@ -28,6 +30,13 @@ def configure(parser) -> None:
     parser.add_argument("--check-grasps", action="store_true",
                         help="instead of trials: try every annotated grasp of each instance alone on the table and "
                              "print the ones the robot cannot lift (OUT/grasp_checks.csv)")
+    parser.add_argument("--top-k", dest="top_k", type=int, default=None,
+                        help="grasps the robot-stack protocol may fall back to (default 5; the strict protocol "
+                             "always uses the first)")
+    parser.add_argument("--no-second-try", action="store_true",
+                        help="skip the second try after a lift that comes up empty")
+    parser.add_argument("--no-media", action="store_true",
+                        help=f"do not rerun one success and one failure per setting as animations (OUT/{MEDIA_DIR}/)")
     parser.add_argument("--video", default=None, help="write a GIF of the chosen trials here")
     parser.add_argument("--video-trials", default="0",
                         help="comma-separated trial numbers (per setting) to record (default 0)")
@@ -80,6 +89,114 @@ def _check_grasps(args) -> int:
     return 0
 
 
+def _command(args) -> str:
+    """The command line that reproduces this run's results."""
+    import shlex
+
+    parts = ["graspclip", "sim", "--model", args.model]
+    parts += ["--all"] if args.all else ["--objects", str(args.objects), "--clutter", args.clutter]
+    parts += ["--trials", str(args.trials), "--seed", str(args.seed)]
+    for flag, value, default in (("--image-size", args.image_size, 320), ("--top-k", args.top_k, None),
+                                 ("--instances", args.instances, None)):
+        if value != default:
+            parts += [flag, str(value)]
+    parts += [flag for flag, on in (("--checked-labels", args.checked_labels), ("--no-second-try", args.no_second_try),
+                                    ("--no-media", args.no_media)) if on]
+    parts += ["--out", str(args.out)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _code_version() -> str:
+    """The code that ran: graspclip's version and, in a git checkout, its commit and whether files
+    under src/ had uncommitted changes (the model's decoding may be among them)."""
+    import subprocess
+    from pathlib import Path
+
+    from .. import __version__
+
+    root = Path(__file__).resolve().parents[3]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "src"], capture_output=True,
+                               text=True, check=True).stdout.splitlines()
+    except (OSError, subprocess.CalledProcessError):
+        return f"graspclip {__version__}"
+    changed = f", with uncommitted changes in {len(dirty)} files under src/" if dirty else ""
+    return f"graspclip {__version__} at commit {commit}{changed}"
+
+
+def _status(r) -> str:
+    def one(o) -> str:
+        if o is None:
+            return "-"
+        where = f" (grasp {o.rank}{', moved' if o.moved else ''})" if o.rank > 1 or o.moved else ""
+        return f"ok{where}" if o.success else f"{o.failed_stage} failed: {o.reason}"
+
+    text = f"strict {one(r.strict)}"
+    if r.stack is not None and (r.stack.success != r.strict.success or r.stack.rank > 1 or r.stack.moved):
+        text += f" | stack {one(r.stack)}"
+    if r.retry is not None:
+        text += f" | 2nd try {one(r.retry)}"
+    return text
+
+
+def _pick_media(results) -> list[tuple[str, str, object]]:
+    """(setting, "success" | "failure", trial) to animate: per setting the first strict success (else
+    the first robot-stack one) and the first trial failing in the robot stack for its setting's most
+    common cause (else the first strict failure)."""
+    from collections import Counter
+
+    picks = []
+    by: dict[str, list] = {}
+    for r in results:
+        by.setdefault(r.setting, []).append(r)
+    for setting, rs in by.items():
+        success = next((r for r in rs if r.success), None) or next((r for r in rs if r.retry_success), None)
+        failed = [r for r in rs if not r.retry_success]
+        if failed:
+            common = Counter((r.stack.failed_stage, r.stack.cause) for r in failed).most_common(1)[0][0]
+            failure = next(r for r in failed if (r.stack.failed_stage, r.stack.cause) == common)
+        else:
+            failure = next((r for r in rs if not r.success), None)
+        picks += [(setting, kind, r) for kind, r in (("success", success), ("failure", failure)) if r is not None]
+    return picks
+
+
+def _caption(r) -> str:
+    def one(o) -> str:
+        return "success" if o.success else f"{o.failed_stage}: {o.cause}"
+
+    text = f"seed {r.seed}, \"{r.instruction}\": strict {one(r.strict)}"
+    if r.stack is not None:
+        text += f"; robot stack {one(r.stack)}"
+    if r.retry is not None:
+        text += f"; second try {one(r.retry)}"
+    return text
+
+
+def _record_media(runner, results, settings, out) -> dict[str, list[tuple[str, str]]]:
+    """Rerun the picked trials with a recorder (a trial is deterministic: same seed, same outcome)
+    and write their animations; setting -> [(caption, path relative to ``out``)]."""
+    from ..robot.video import TrialRecorder, save_gif
+
+    recorder = TrialRecorder(runner.generator, max_side_px=MEDIA_MAX_SIDE_PX, stride=MEDIA_STRIDE)
+    media: dict[str, list[tuple[str, str]]] = {}
+    for setting, kind, r in _pick_media(results):
+        n, clutter = settings[setting]
+        recorder.frames = []
+        recorder.start(f"{setting} s{r.seed}")
+        again = runner.run(r.seed, n, clutter, on_frame=recorder)
+        same = all(getattr(again, p) == getattr(r, p) for p in ("strict", "stack", "retry"))
+        recorder.finish(f"{setting} s{r.seed}: {'ok' if r.retry_success else 'failed'}")
+        rel = f"{MEDIA_DIR}/{setting}-{kind}.gif"
+        save_gif(recorder.frames, out / rel, recorder.frame_period_s)
+        caption = f"{kind}, {_caption(r)}" + ("" if same else " (the recorded rerun came out differently)")
+        media.setdefault(setting, []).append((caption, rel))
+        print(f"wrote {out / rel} ({len(recorder.frames)} frames)", flush=True)
+    return media
+
+
 def run(args) -> int:
     from ..errors import GraspclipError
 
@@ -89,6 +206,8 @@ def run(args) -> int:
         raise GraspclipError(f"--objects must be 1..6, got {args.objects}")
     if args.image_size < 32:
         raise GraspclipError(f"--image-size must be >= 32 pixels, got {args.image_size}")
+    if args.top_k is not None and args.top_k < 1:
+        raise GraspclipError(f"--top-k must be >= 1, got {args.top_k}")
     if args.check_grasps:
         return _check_grasps(args)
     try:
@@ -101,16 +220,19 @@ def run(args) -> int:
     from ..robot.labels import GraspLabelChecker
     from ..robot.predictors import load_predictor
     from ..robot.report import format_markdown, summarize, write_report
+    from ..robot.search import DEFAULT_TOP_K
     from ..robot.trial import SETTINGS, TrialRunner, setting_name
     from ..robot.video import TrialRecorder, save_gif
 
     settings = dict(SETTINGS) if args.all else {setting_name(args.objects, args.clutter): (args.objects, args.clutter)}
     predictor = load_predictor(args.model, seed=args.seed)
     checker = GraspLabelChecker(Path(args.out) / CHECKS_JSON) if args.checked_labels else None
-    runner = TrialRunner(predictor, image_size=args.image_size, instances=_instances(args.instances),
-                         label_filter=checker.filter_scene if checker else None)
+    top_k = DEFAULT_TOP_K if args.top_k is None else args.top_k
+    runner = TrialRunner(predictor, image_size=args.image_size, top_k=top_k, instances=_instances(args.instances),
+                         label_filter=checker.filter_scene if checker else None, second_try=not args.no_second_try)
     recorder = TrialRecorder(runner.generator) if args.video else None
     results = []
+    media = None
     try:
         for name, (n, clutter) in settings.items():
             for i in range(args.trials):
@@ -120,20 +242,29 @@ def run(args) -> int:
                 r = runner.run(args.seed + i, n, clutter, on_frame=recorder if record else None)
                 r.setting = name
                 if record:
-                    recorder.finish(f"{name} #{i}: {'success' if r.success else 'failed at ' + str(r.failed_stage)}")
+                    recorder.finish(f"{name} #{i}: {'success' if r.success else 'failed at ' + str(r.strict.failed_stage)}")
                 results.append(r)
-                status = "ok" if r.success else f"{r.failed_stage} failed: {r.reason}"
-                print(f"[{name} {i + 1}/{args.trials}] {r.instruction!r} -> {status}", flush=True)
+                print(f"[{name} {i + 1}/{args.trials}] {r.instruction!r} -> {_status(r)} ({r.wall_s:.1f} s)", flush=True)
+        if not args.no_media:
+            media = _record_media(runner, results, settings, Path(args.out))
     finally:
         runner.close()
         if checker is not None:
             checker.close()
     labels = "physically checked labels (--checked-labels)" if checker else "all annotated labels"
-    notes = [f"{args.trials} trials per setting, seeds {args.seed}..{args.seed + args.trials - 1}, "
-             f"{args.image_size}-px camera, {labels}."]
-    paths = write_report(args.out, results, getattr(predictor, "name", args.model), args.seed, notes)
+    retry = ("no second try (--no-second-try)" if args.no_second_try else
+             "no second try for the oracle (its labels describe the first layout only)" if not runner.second_try else
+             "a second try after an empty lift")
+    notes = [f"{args.trials} trials per setting, seeds {args.seed}..{args.seed + args.trials - 1} (trial i of every "
+             f"setting uses seed {args.seed} + i), {args.image_size}-px camera, {labels}; robot stack with the "
+             f"top {top_k} grasps, {retry}.",
+             "Trial times are wall-clock seconds on the machine that ran this, every protocol of a trial together "
+             "(prediction, planning, search and physics).",
+             f"Code: {_code_version()}."]
+    name = getattr(predictor, "name", args.model)
+    paths = write_report(args.out, results, name, args.seed, notes, media, _command(args))
     print()
-    print(format_markdown(summarize(results), getattr(predictor, "name", args.model), args.seed, notes))
+    print(format_markdown(summarize(results), name, args.seed, notes, results))
     print(f"wrote {paths['md']}, {paths['csv']} and {paths['trials']}")
     if recorder is not None:
         if recorder.frames:

@@ -29,6 +29,10 @@ LIFT_SPEED_M_S = 0.2
 HOLD_TIME_S = 3.0  # the paper's "lifted stably for three seconds"
 HELD_MIN_RISE_M = 0.05  # a held object has risen at least this much (tools held off-centre tilt)
 FRAME_PERIOD_S = 0.1  # video frames while executing
+RELEASE_TIME_S = 0.3  # after a failed lift the fingers open fully before the hand leaves
+# ... and the scene is watched until nothing moves faster than the scene generator's settle speed
+# (graspclip.scenes.SceneConfig.settle_speed), for at most this long, before it is photographed again.
+RESETTLE_MAX_S = 1.5
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,8 @@ class SimRobot:
         self._base_qpos = {a: int(m.joint(f"{hand.PREFIX}/{a}").qposadr[0]) for a in hand.BASE_AXES}
         self._base_act = {a: int(m.actuator(f"{hand.PREFIX}/{a}").id) for a in hand.BASE_AXES}
         self._fingers_qpos = [int(m.joint(j).qposadr[0]) for j in (hand.LEFT_JOINT, hand.RIGHT_JOINT)]
+        self._hand_dofs = [int(m.joint(j).dofadr[0]) for j in
+                           [f"{hand.PREFIX}/{a}" for a in hand.BASE_AXES] + [hand.LEFT_JOINT, hand.RIGHT_JOINT]]
         self._finger_act = int(m.actuator(hand.FINGER_ACTUATOR).id)
         self._park = np.asarray(hand.PARK_POSITION, np.float64)
         self._bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, object_prefix(i)) for i in range(n_objects)]
@@ -67,6 +73,13 @@ class SimRobot:
         self._table_geom = names.index(TABLE_GEOM_NAME)
         self._part_of_geom = [n.split("/")[1] if n.count("/") == 2 and not n.startswith(hand.PREFIX) else ""
                               for n in names]
+        self._object_of_geom = np.array([self._body_index.get(int(b), -1) for b in m.geom_bodyid] + [-1], np.int16)
+        dofs = [int(m.jnt_dofadr[int(m.body_jntadr[b])]) for b in self._bodies]  # free joints: 3 linear, 3 angular
+        self._lin_dofs = np.array([[d, d + 1, d + 2] for d in dofs], int).reshape(-1, 3)
+        # How far a body's surface reaches from its origin: turning at w, it moves at up to w * r.
+        self._radii = np.array([max((np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g]
+                                     for g in range(m.ngeom) if int(m.geom_bodyid[g]) == b), default=0.0)
+                                for b in self._bodies])
 
     # ---- state --------------------------------------------------------------------------
     def reset(self) -> None:
@@ -87,7 +100,8 @@ class SimRobot:
         self.data.ctrl[self._base_act["yaw"]] = yaw
 
     def _teleport(self, position: np.ndarray, yaw: float, opening: float) -> None:
-        """Put the hand somewhere free directly (the arm's travel there is not simulated)."""
+        """Put the hand somewhere free directly (the arm's travel there is not simulated); the
+        objects keep moving as they were (after a failed lift something may still be falling)."""
         import mujoco
 
         d = self.data
@@ -96,23 +110,26 @@ class SimRobot:
         d.qpos[self._base_qpos["yaw"]] = yaw
         for q in self._fingers_qpos:
             d.qpos[q] = opening / 2
-        d.qvel[:] = 0.0
+        d.qvel[self._hand_dofs] = 0.0
         self._set_base_target(position, yaw)
         d.ctrl[self._finger_act] = hand.opening_to_ctrl(opening)
         mujoco.mj_forward(self.model, d)
 
     # ---- execution ----------------------------------------------------------------------
-    def execute(self, plan: GraspPlan, on_frame: Callable[[float], None] | None = None) -> Execution:
-        """Pre-grasp, approach, close, lift ``plan.lift_height``, hold HOLD_TIME_S; then judge."""
+    def _robot_phase(self) -> None:
+        """The robot's solver settings (module docstring), no-slip off until the fingers close."""
+        import mujoco
+
+        m = self.model
+        m.opt.timestep = ROBOT_TIMESTEP_S
+        m.opt.noslip_iterations = 0
+        m.opt.cone, m.opt.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
+
+    def _stepper(self, on_frame: Callable[[float], None] | None, clock: dict) -> Callable:
         import mujoco
 
         m, d = self.model, self.data
-        self.reset()
-        m.opt.timestep = ROBOT_TIMESTEP_S
-        m.opt.cone, m.opt.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
-        dt = ROBOT_TIMESTEP_S
-        frame_every = max(1, int(round(FRAME_PERIOD_S / dt)))
-        clock = {"steps": 0}
+        frame_every = max(1, int(round(FRAME_PERIOD_S / ROBOT_TIMESTEP_S)))
 
         def step(n: int, move: Callable[[float], None] | None = None) -> None:
             for i in range(n):
@@ -121,7 +138,22 @@ class SimRobot:
                 mujoco.mj_step(m, d)
                 clock["steps"] += 1
                 if on_frame is not None and clock["steps"] % frame_every == 0:
-                    on_frame(clock["steps"] * dt)
+                    on_frame(clock["steps"] * ROBOT_TIMESTEP_S)
+        return step
+
+    def execute(self, plan: GraspPlan, on_frame: Callable[[float], None] | None = None,
+                from_current: bool = False) -> Execution:
+        """Pre-grasp, approach, close, lift ``plan.lift_height``, hold HOLD_TIME_S; then judge.
+
+        From the settled scene the images show, or with ``from_current`` from the world as it is
+        now (a second try after :meth:`release_and_settle`)."""
+        m, d = self.model, self.data
+        if not from_current:
+            self.reset()
+        self._robot_phase()
+        dt = ROBOT_TIMESTEP_S
+        clock = {"steps": 0}
+        step = self._stepper(on_frame, clock)
 
         pose, yaw = plan.pose, plan.pose.yaw
         grasp_at = pose.position
@@ -141,6 +173,34 @@ class SimRobot:
             grasp_at + s * (lifted - grasp_at), yaw))
         step(int(HOLD_TIME_S / dt))
         return self._judge(z0, clock["steps"] * dt)
+
+    def release_and_settle(self, settle_speed: float, on_frame: Callable[[float], None] | None = None) -> bool:
+        """After a failed lift: open the hand, take it out of view, and let the scene come to rest
+        (at most RESETTLE_MAX_S) so it can be photographed again. True if it came to rest."""
+        import mujoco
+
+        m, d = self.model, self.data
+        self._robot_phase()
+        clock = {"steps": 0}
+        step = self._stepper(on_frame, clock)
+        d.ctrl[self._finger_act] = hand.opening_to_ctrl(hand.STROKE_M)
+        step(int(RELEASE_TIME_S / ROBOT_TIMESTEP_S))
+        self._teleport(self._park, 0.0, hand.STROKE_M)
+        ang = self._lin_dofs + 3
+        for _ in range(int(RESETTLE_MAX_S / ROBOT_TIMESTEP_S)):
+            speed = np.linalg.norm(d.qvel[self._lin_dofs], axis=1) + np.linalg.norm(d.qvel[ang], axis=1) * self._radii
+            if speed.size == 0 or float(speed.max()) < settle_speed:
+                mujoco.mj_forward(m, d)
+                return True
+            step(1)
+        mujoco.mj_forward(m, d)
+        return False
+
+    def segmentation(self, geom_ids: np.ndarray, part_names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Instance and part segmentation (the scene's conventions) of a rendered geom-id image."""
+        part_ids = {p: k for k, p in enumerate(part_names)}
+        part_of = np.array([part_ids.get(p, -1) for p in self._part_of_geom] + [-1], np.int16)
+        return self._object_of_geom[geom_ids], part_of[geom_ids]  # geom id -1 reads the last slot
 
     def _judge(self, z0: dict[int, float], simulated_s: float) -> Execution:
         m, d = self.model, self.data

@@ -21,6 +21,9 @@ from .transforms import footprint_samples, sample_image
 # a gap between them, such as tongs, has table at its centre).
 REGIONS = ((1.0 / 3.0, 0.5), (1.0, 0.5))
 OFF_IMAGE = -2
+# Failure causes, for grouping a report's failures (the reason says the particulars).
+ON_TABLE, WRONG_OBJECT, NOT_AFFORDED, WRONG_PART = ("on no object", "on the wrong object",
+                                                    "on an object that does not afford the task", "on the wrong part")
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,7 @@ class PerceptionCheck:
     object_index: int | None  # the object the grasp lies on (None: the table)
     part: str | None
     reason: str = ""
+    cause: str = ""  # one of the causes above; "" when ok
 
 
 def perceive(scene, grasp: Grasp, task: str, category: str | None, ontology) -> PerceptionCheck:
@@ -42,7 +46,7 @@ def perceive(scene, grasp: Grasp, task: str, category: str | None, ontology) -> 
         if on_object.any():
             break
     else:
-        return PerceptionCheck(False, None, None, "the grasp lies on the table, on no object")
+        return PerceptionCheck(False, None, None, "the grasp lies on the table, on no object", ON_TABLE)
     ids, counts = np.unique(objects[on_object], return_counts=True)
     obj = int(ids[np.argmax(counts)])
     own_parts = parts[on_object & (objects == obj)]
@@ -50,11 +54,13 @@ def perceive(scene, grasp: Grasp, task: str, category: str | None, ontology) -> 
     part = scene.part_names[int(np.bincount(own_parts).argmax())] if own_parts.size else None
     found = scene.objects[obj].category
     if category is not None and found != category:
-        return PerceptionCheck(False, obj, part, f"the grasp is on the {found}, not on the {category}")
+        return PerceptionCheck(False, obj, part, f"the grasp is on the {found}, not on the {category}",
+                               WRONG_OBJECT)
     required = ontology.affordance(found, task)
     if not required:
-        return PerceptionCheck(False, obj, part, f"the grasp is on the {found}, which does not afford {task!r}")
+        return PerceptionCheck(False, obj, part, f"the grasp is on the {found}, which does not afford {task!r}",
+                               NOT_AFFORDED)
     if part not in required:
         return PerceptionCheck(False, obj, part, f"the grasp is on the {found}'s {part}; {task!r} needs the "
-                                                 f"{' or '.join(required)}")
+                                                 f"{' or '.join(required)}", WRONG_PART)
     return PerceptionCheck(True, obj, part)

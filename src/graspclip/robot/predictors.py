@@ -42,6 +42,7 @@ class OraclePredictor:
     """Ground truth: the target's valid annotated grasps for the task, in a seeded random order."""
 
     name = "oracle"
+    uses_ground_truth = True  # its labels describe the layout as first seen: no second look
 
     def __init__(self, seed: int = 0, ontology=None) -> None:
         from ..ontology import load_ontology
