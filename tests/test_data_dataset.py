@@ -165,3 +165,36 @@ def test_augmentation_in_the_dataset_is_seeded(ref):
     assert torch.equal(a["image"], b["image"]) and a["meta"]["augment"] == b["meta"]["augment"]
     ds.set_epoch(1)
     assert ds[0]["meta"]["augment"] != a["meta"]["augment"]
+
+
+def test_target_masks_cover_the_needed_parts_of_the_targets(ref):
+    # The auxiliary target map: where the instruction's targets have the parts its task needs.
+    ds = GraspDataset(ref, "scene", "test", image_size=REF_SIZE, map_size=REF_SIZE // 2, with_masks=True,
+                      target_mask=True, sparse_angle=True)
+    ont = load_ontology()
+    checked = 0
+    for i in range(min(len(ds), 12)):
+        item = ds[i]
+        target = item["maps"]["target"][0]
+        assert target.shape == (REF_SIZE // 2, REF_SIZE // 2) and 0 <= float(target.min()) <= float(target.max()) <= 1
+        meta = item["meta"]
+        inst, part = item["instance"].numpy(), item["part"].numpy()
+        for x, y, *_ in item["grasps"].tolist():  # every ground-truth centre lies on a needed part of a target
+            r, c = int(y), int(x)
+            if inst[r, c] < 0:
+                continue
+            cat = next(t["category"] for t in meta["targets"] if t["index"] == inst[r, c])
+            if ont.parts[part[r, c]] in ont.affordance(cat, meta["task"]):
+                assert float(target[r // 2, c // 2]) > 0
+                checked += 1
+        on_target = np.isin(inst, [t["index"] for t in meta["targets"]])
+        assert float(target.numpy()[~on_target[::2, ::2]].max(initial=0)) < 1  # nothing off the targets is certain
+    assert checked > 0
+    batch = collate_grasp_batch([ds[0], ds[1]])
+    pixels = (REF_SIZE // 2) ** 2
+    index = batch["maps"]["angle_index"]
+    assert index.shape[1] == 2 and int(index[:, 0].max()) < 2 * pixels
+    n0 = len(ds[0]["maps"]["angle_index"])
+    assert torch.equal(index[n0:, 0], ds[1]["maps"]["angle_index"][:, 0] + pixels)
+    flat = batch["maps"]["quality"][:, 0].flatten()
+    assert bool((flat[index[:, 0]] > 0).all())  # every angle label sits on a grasp pixel

@@ -90,3 +90,42 @@ def test_decode_noisy_and_empty_maps():
     assert [g.score for g in out] == sorted((g.score for g in out), reverse=True)
     zeros = np.zeros((80, 80))
     assert CODEC.decode(zeros, np.zeros((120, 80, 80)), zeros, (320, 320), top_k=3) == []
+
+
+def test_jaw_height_is_the_labels_jaw():
+    # One quantity, one value: the predicted jaw size is the gripper's, as the dataset's labels draw it
+    # (its pads seen from the camera at table level; grasps above the table look up to ~20 % larger).
+    from graspclip.maps import DEFAULT_JAW_HEIGHT_PX
+    from graspclip.scenes.config import SceneConfig
+
+    cfg = SceneConfig()
+    at_table = cfg.jaw_size_m * cfg.image_size / cfg.workspace_m
+    assert at_table <= DEFAULT_JAW_HEIGHT_PX <= 1.1 * at_table
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 30])
+def test_sparse_angle_targets_hold_the_dense_ones(n):
+    rng = np.random.default_rng(n)
+    grasps = [Grasp(*rng.uniform([-10, -10, -1.6, 0.5, 0.5], [110, 110, 1.6, 50, 15])) for _ in range(n)]
+    dense = CODEC.encode(grasps, (100, 100), (50, 50))
+    sparse = CODEC.encode(grasps, (100, 100), (50, 50), sparse_angle=True)
+    rebuilt = np.zeros_like(dense["angle"])
+    pix, bins = sparse["angle_index"].T
+    rebuilt[bins, pix // 50, pix % 50] = 1.0
+    assert np.array_equal(rebuilt, dense["angle"])
+    assert np.array_equal(sparse["quality"], dense["quality"]) and np.array_equal(sparse["width"], dense["width"])
+
+
+def test_angle_smoothing_reads_the_broad_mode_and_wraps():
+    codec = GraspMapCodec(angle_sigma=4.0)
+    p = np.full(codec.num_bins, 0.01)
+    p[30] = 0.9  # one sharp bin
+    p[80:90] = 0.6  # a broad mode
+    assert GraspMapCodec(angle_sigma=0.0).peak_angle(p, logits=False) == 30
+    assert 80 <= codec.peak_angle(p, logits=False) < 90
+    q = np.full(codec.num_bins, 0.01)
+    q[[0, 1, 2, 117, 118, 119]] = 0.6  # a mode across the +-pi/2 seam
+    q[60] = 0.9
+    assert codec.peak_angle(q, logits=False) in (0, 119)
+    logits = np.log(p / (1 - p))
+    assert codec.peak_angle(logits) == codec.peak_angle(p, logits=False)

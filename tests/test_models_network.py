@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 import pytest
 import torch
 
@@ -267,3 +269,61 @@ def test_flushed_denormals_restores_the_previous_state():
     with flushed_denormals():
         assert denormals_flushed()
     assert not denormals_flushed()
+
+
+@pytest.mark.parametrize("sigma", [0.0, 2.0])
+def test_sparse_angle_path_gives_the_dense_loss(sigma):
+    # Training runs the angle head at grasp pixels only, from sparse targets: the same loss and gradients.
+    from graspclip.data.dataset import _batch_angle_index
+    from graspclip.grasp import Grasp
+    from graspclip.models import ModelConfig
+
+    torch.manual_seed(0)
+    model = GraspCLIP(ModelConfig.from_preset("cpu", encoder="random", angle_label_sigma=sigma)).train()
+    rng = np.random.default_rng(0)
+    grasps = [[Grasp(*rng.uniform([40, 40, -1.5, 10, 5], [180, 180, 1.5, 40, 9])) for _ in range(12)] for _ in range(2)]
+    dense = model.encode_targets(grasps)
+    rows = [torch.from_numpy(model.codec.encode(g, (224, 224), (112, 112), sparse_angle=True)["angle_index"])
+            for g in grasps]
+    sparse = {"quality": dense["quality"], "width": dense["width"], "angle_index": _batch_angle_index(rows, 112 * 112)}
+    with torch.no_grad():
+        visual = model.encode_visual(torch.rand(2, 3, 224, 224))
+    text = model.encode_text(["use the knife to cut the apple", "hand me the mug"])
+    loss_a, parts_a = model.loss(model.forward_features(visual, text), dense)
+    out = model.forward_features(visual, text, grasp_pixels=dense["quality"][:, 0] > 0)
+    assert "angle" not in out and out["angle_rows"].shape == (int((dense["quality"] > 0).sum()), 120)
+    loss_b, parts_b = model.loss(out, sparse)
+    assert torch.allclose(loss_a, loss_b, rtol=1e-5)
+    ga = torch.autograd.grad(loss_a, model.decoder.angle.weight)[0]
+    gb = torch.autograd.grad(loss_b, model.decoder.angle.weight)[0]
+    assert torch.allclose(ga, gb, atol=1e-7)
+
+
+def test_smooth_labels_forgive_a_neighbouring_bin():
+    from graspclip.models.decoder import circular_label_kernel
+
+    k = circular_label_kernel(120, 2.0)
+    assert k[0, 0] == 1.0 and k[0, 1] == k[0, 119] > 0.8 and k[0, 60] < 1e-6
+    assert circular_label_kernel(120, 0.0) is None
+
+
+def test_target_head_is_trained_only_when_asked():
+    from graspclip.models import ModelConfig
+
+    plain = GraspCLIP(ModelConfig.from_preset("cpu", encoder="random"))
+    assert plain.decoder.target is None
+    with torch.no_grad():
+        visual = plain.encode_visual(torch.rand(1, 3, 224, 224))
+    text = plain.encode_text(["hand me the mug"])
+    assert "target" not in plain.forward_features(visual, text)
+    plain.set_training_options(target_weight=2.0)
+    out = plain.forward_features(visual, text)
+    assert out["target"].shape == (1, 1, 112, 112)
+    targets = {"quality": torch.zeros(1, 1, 112, 112), "angle": torch.zeros(1, 120, 112, 112),
+               "width": torch.zeros(1, 1, 112, 112)}
+    with pytest.raises(GraspclipError, match="target masks"):
+        plain.loss(out, targets)
+    targets["target"] = torch.zeros(1, 1, 112, 112)
+    total, parts = plain.loss(out, targets)
+    assert "target" in parts and torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"]
+                                                + 2.0 * parts["target"])

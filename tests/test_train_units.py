@@ -163,3 +163,23 @@ def test_augmentation_mode_does_not_cache_images(tmp_path):
     cache = FeatureCache(model, tmp_path, cache_visual=False)
     cache.visual(images), cache.text(texts)
     assert not list(tmp_path.glob("*/visual/*/*")) and list(tmp_path.glob("*/text/*/*"))
+
+
+def test_lr_schedules():
+    const = TrainConfig(warmup_steps=4)
+    assert [const.lr_factor(s) for s in range(5)] == [0.25, 0.5, 0.75, 1.0, 1.0]
+    cos = TrainConfig(lr_schedule="cosine", schedule_steps=100)
+    assert cos.lr_factor(0) == 1.0 and cos.lr_factor(50) == pytest.approx(0.5) and cos.lr_factor(100) == 0.0
+    assert cos.lr_factor(150) == 0.0  # a run extended past its schedule stays at the end of it
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(lr_schedule="cosine"), "schedule_steps"),
+    (dict(lr_schedule="step"), "unknown lr_schedule"),
+    (dict(model_options={"high_dim": 64}), "cannot be set by a run"),
+    (dict(model_options={"target_weight": -1}), "must be a number >= 0"),
+    (dict(warmup_steps=-3), "warmup_steps"),
+])
+def test_config_rejects_bad_schedules_and_model_options(options, message, tmp_path):
+    with pytest.raises(GraspclipError, match=message):
+        TrainConfig(data=None, out=str(tmp_path / "run"), **options).validate(need_data=False)

@@ -33,6 +33,7 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset, Subset
 
 from .errors import GraspclipError
+from .failures import FailureModes, classify, nearest_centre_distance
 from .grasp import Grasp, angle_difference
 from .metrics import (ANGLE_TOLERANCE_DEG, IOU_THRESHOLD, SuccessRate, grasp_success, success_rate,
                       top_k_success)
@@ -46,6 +47,7 @@ GENERATED_SIDES = ("train", "test")  # the sides of a dataset that names no spli
 # sample's "target category" is just the first of several valid objects.
 BREAKDOWNS = {"kind": "kind", "task": "task", "category": "target_category"}
 SINGLE_TARGET_KINDS = ("object", "referring", "task_agnostic")
+FAILURE_BREAKDOWNS = {"task": "task", "category": "target_category"}  # failure modes per value (JSON only)
 GRCONVNET_SUPERSAMPLE = 1  # GR-ConvNet rasterises one sample per pixel (graspclip.grasp.Grasp.pixel_iou)
 GRCONVNET_JAW_RATIO = 0.5  # GR-ConvNet's predicted rectangle: jaw size = opening / 2
 PIXEL_PROTOCOL = {"iou": "pixel masks, one sample per pixel", "frame": "the image's own pixels",
@@ -66,6 +68,8 @@ class EvalReport:
     # GR-ConvNet-comparable "success" and "j_at_k" (module docstring), or None when not computed.
     pixel: dict[str, SuccessRate] | None = None
     pixel_frame: str | None = None  # "original" (through the letterbox) or "input" (no transform known)
+    failures: FailureModes | None = None  # where the top-1 grasps land (graspclip.failures)
+    failures_by: dict[str, dict[str, FailureModes]] | None = None  # "task" / "category" -> value -> modes
 
     def to_dict(self) -> dict:
         def rate(r: SuccessRate) -> dict:
@@ -78,6 +82,10 @@ class EvalReport:
         out = {"split": self.split, "side": self.side, "templates": self.templates, "top_k": self.top_k,
                "n": self.n, "success": rate(self.success), f"j_at_{self.top_k}": rate(self.j_at_k),
                "breakdown": {k: {v: rate(r) for v, r in group.items()} for k, group in self.breakdown.items()}}
+        if self.failures is not None:
+            out["failure_modes"] = self.failures.to_dict()
+            out["failure_modes_by"] = {k: {v: f.to_dict() for v, f in sorted(g.items())}
+                                       for k, g in (self.failures_by or {}).items()}
         if self.pixel is not None:
             out["grconvnet"] = {"success": rate(self.pixel["success"]),
                                 f"j_at_{self.top_k}": rate(self.pixel["j_at_k"]),
@@ -97,6 +105,9 @@ class EvalReport:
         if self.pixel is not None:
             lines += [f"  GR-ConvNet-comparable (pixel IoU in {self._frame_text()}, predicted jaw = opening / 2):",
                       f"    top-1 success  {self.pixel['success']}", f"    J@{self.top_k:<12} {self.pixel['j_at_k']}"]
+        if self.failures is not None:
+            lines.append("  where the top-1 grasp lands:")
+            lines += self.failures.format()
         for name, group in self.breakdown.items():
             lines.append(f"  by {name}:")
             width = max((len(v) for v in group), default=0)
@@ -108,8 +119,11 @@ def _open_dataset(model: nn.Module, data, split: str, side: str, templates: str,
     if isinstance(data, (str, os.PathLike)):
         from .data.dataset import GraspDataset
 
+        from .data.dataset import has_masks
+
+        masks = has_masks(data, split, side)
         return GraspDataset(data, split, side=side, image_size=model.config.input_size, templates=templates,
-                            seed=seed, fit="letterbox")
+                            seed=seed, fit="letterbox", with_masks=masks)
     reader = getattr(data, "reader", None)
     sides = reader.splits.get(split, GENERATED_SIDES) if hasattr(reader, "splits") else GENERATED_SIDES
     if side not in sides:
@@ -216,6 +230,10 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
     pixel_any_k: list[bool] = []
     frame = None
     groups: dict[str, dict[str, list[bool]]] = {name: defaultdict(list) for name in BREAKDOWNS}
+    modes: list[str] = []
+    distances: list[float | None] = []
+    mode_groups: dict[str, dict[str, list[int]]] = {name: defaultdict(list) for name in FAILURE_BREAKDOWNS}
+    ontology = _ontology(dataset)
     was_training = model.training
     model.eval()
     try:
@@ -228,6 +246,17 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
                 gts = [Grasp.from_array(r) for r in gt_rows.tolist()]
                 ok = bool(ranked) and grasp_success(ranked[0], gts)
                 top1.append(ok)
+                first = ranked[0] if ranked else None
+                masks = (batch["instance"][i].numpy(), batch["part"][i].numpy()) if "instance" in batch else (None, None)
+                modes.append(classify(first, gts, ok, meta, *masks, ontology=ontology))
+                to_px = letterboxes[i].to_original if letterboxes is not None else (lambda g: g)
+                distances.append(nearest_centre_distance(None if first is None else to_px(first),
+                                                         [to_px(g) for g in gts]))
+                for name, key in FAILURE_BREAKDOWNS.items():
+                    if name == "category" and meta.get("kind") not in SINGLE_TARGET_KINDS:
+                        continue
+                    if meta.get(key) is not None:
+                        mode_groups[name][str(meta[key])].append(len(modes) - 1)
                 any_k.append(bool(ranked) and top_k_success(ranked, gts, k=top_k))
                 if pixel_iou:
                     if letterboxes is not None:  # back to the image's own pixels
@@ -249,5 +278,17 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
         model.train(was_training)
     breakdown = {name: {v: success_rate(o) for v, o in g.items()} for name, g in groups.items() if g}
     pixel = {"success": success_rate(pixel_top1), "j_at_k": success_rate(pixel_any_k)} if pixel_iou else None
+    failures = FailureModes.collect(modes, distances)
+    failures_by = {name: {v: FailureModes.collect([modes[j] for j in idx], [distances[j] for j in idx])
+                          for v, idx in g.items()} for name, g in mode_groups.items() if g}
     return EvalReport(split, side, templates, top_k, len(top1), success_rate(top1), success_rate(any_k), breakdown,
-                      pixel, frame if pixel_iou else None)
+                      pixel, frame if pixel_iou else None, failures, failures_by)
+
+
+def _ontology(dataset):
+    """The ontology for the part test of generated data; None for imported data (no task parts)."""
+    if _imported(dataset):
+        return None
+    from .ontology import load_ontology
+
+    return load_ontology()

@@ -12,6 +12,7 @@ depend on the map resolution.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from typing import Sequence
@@ -23,11 +24,15 @@ from .grasp import Grasp, normalize_angle
 NUM_ANGLE_BINS = 120  # the paper's discretisation of [-pi/2, pi/2)
 MAX_WIDTH_PX = 160.0  # width map value 1.0 == this many input pixels (half a 320-px input)
 CENTRE_FRACTION = 1.0 / 3.0  # quality target covers the middle third of the opening (GR-ConvNet)
-DEFAULT_JAW_HEIGHT_PX = 20.0  # jaw size h for a 2F-85-like gripper at the dataset's camera height
+# The predicted rectangle's jaw size h: the paper's "fixed value for a designated gripper", so the
+# same as the labels' (objects.model.JAW_SIZE seen by the dataset's camera: 10.6-12.9 px at 320 px,
+# median 10.9; tests/test_maps.py holds the two together). docs/training.md: why not taller.
+DEFAULT_JAW_HEIGHT_PX = 11.0
 QUALITY_SIGMA = 2.0  # Gaussian smoothing of the quality map before the argmax, in map pixels
 WIDTH_SIGMA = 1.0  # smoothing of the width map, in map pixels
 PEAK_MIN_DISTANCE_PX = 20.0  # top-k peaks at least this far apart, in input pixels
 PEAK_BLOB_FRACTION = 0.5  # a peak's position is the centroid of its pixels above half its value
+ANGLE_SIGMA_BINS = 8.0  # circular smoothing of a peak's angle probabilities before the argmax (0: plain argmax)
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,7 @@ class GraspMapCodec:
     quality_sigma: float = QUALITY_SIGMA
     width_sigma: float = WIDTH_SIGMA
     peak_min_distance: float = PEAK_MIN_DISTANCE_PX
+    angle_sigma: float = ANGLE_SIGMA_BINS
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -71,45 +77,56 @@ class GraspMapCodec:
         return sx
 
     def encode(self, grasps: Sequence[Grasp], input_size: tuple[int, int],
-               map_size: tuple[int, int] | None = None) -> dict[str, np.ndarray]:
+               map_size: tuple[int, int] | None = None, sparse_angle: bool = False) -> dict[str, np.ndarray]:
         """Target maps for ``grasps`` (input pixels) at ``map_size`` = (h, w).
 
         Returns ``quality`` (h, w) in {0, 1}, ``angle`` (num_bins, h, w) multi-hot and
         ``width`` (h, w) in [0, 1]. Where rectangles overlap, quality is their union, angle
         bins are the union of their bins and the width is their mean, so no grasp silently
         overwrites another.
+
+        ``sparse_angle=True`` returns ``angle_index`` instead of ``angle``: the (M, 2) int64 rows
+        (pixel, bin) of the multi-hot's ones, sorted (``pixel = row * w + col``). The angle
+        target only matters at grasp pixels (the loss reads nothing else), and the dense array is
+        num_bins floats per map pixel: most of a training step's data cost.
         """
         map_size = tuple(input_size) if map_size is None else tuple(map_size)
         s = self._scale(input_size, map_size)
         h, w = map_size
         quality = np.zeros((h, w), np.float32)
-        angle = np.zeros((self.num_bins, h, w), np.float32)
         width_sum = np.zeros((h, w), np.float32)
         count = np.zeros((h, w), np.float32)
+        keys = []
         for g in grasps:
             centre = Grasp(g.x * s, g.y * s, g.theta, g.width * s * self.centre_fraction, g.height * s)
-            region = centre.mask((h, w))
-            col, row = int(math.floor(centre.x)), int(math.floor(centre.y))
-            if 0 <= row < h and 0 <= col < w:
-                region[row, col] = True  # tiny grasps still mark the pixel holding their centre
-            if not region.any():
+            rows, cols = _region_pixels(centre, h, w)
+            if not len(rows):
                 continue
-            quality[region] = 1.0
-            angle[self.angle_to_bin(g.theta)][region] = 1.0
-            width_sum[region] += min(g.width / self.max_width, 1.0)
-            count[region] += 1
+            quality[rows, cols] = 1.0
+            width_sum[rows, cols] += min(g.width / self.max_width, 1.0)
+            count[rows, cols] += 1
+            keys.append((rows * w + cols) * self.num_bins + self.angle_to_bin(g.theta))
         width = np.divide(width_sum, count, out=np.zeros_like(width_sum), where=count > 0)
-        return {"quality": quality, "angle": angle, "width": width}
+        index = np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
+        out = {"quality": quality, "width": width}
+        if sparse_angle:
+            out["angle_index"] = np.stack([index // self.num_bins, index % self.num_bins], axis=1).astype(np.int64)
+        else:
+            angle = np.zeros((self.num_bins, h * w), np.float32)
+            angle[index % self.num_bins, index // self.num_bins] = 1.0
+            out["angle"] = angle.reshape(self.num_bins, h, w)
+        return out
 
     # ---- decoding -------------------------------------------------------------------------
     def decode(self, quality: np.ndarray, angle: np.ndarray, width: np.ndarray,
-               input_size: tuple[int, int], top_k: int = 1) -> list[Grasp]:
+               input_size: tuple[int, int], top_k: int = 1, angle_logits: bool = True) -> list[Grasp]:
         """Ranked grasps (input pixels) from prediction maps.
 
-        ``quality`` (h, w) probabilities, ``angle`` (num_bins, h, w) scores (logits or
+        ``quality`` (h, w) probabilities, ``angle`` (num_bins, h, w) logits (``angle_logits=False``:
         probabilities), ``width`` (h, w) in [0, 1]. The quality map is Gaussian-smoothed and its
         peaks, at least ``peak_min_distance`` input pixels apart, are taken best first; each
-        peak's angle is its argmax bin and its width the smoothed width map there.
+        peak's angle is the mode of its bin probabilities smoothed circularly by ``angle_sigma``
+        bins (:meth:`peak_angle`) and its width the smoothed width map there.
         """
         from scipy.ndimage import gaussian_filter, maximum_filter
 
@@ -149,11 +166,20 @@ class GraspMapCodec:
         grasps = []
         for (r, c), score in zip(chosen, scores):
             ri, ci = int(round(r)), int(round(c))
-            k = int(np.argmax(angle[:, ri, ci]))
+            k = self.peak_angle(np.asarray(angle[:, ri, ci], np.float64), angle_logits)
             grasps.append(Grasp(x=(c + 0.5) / s, y=(r + 0.5) / s, theta=self.bin_to_angle(k),
                                 width=float(np.clip(w[ri, ci], 0.0, 1.0)) * self.max_width,
                                 height=self.jaw_height, score=score))
         return grasps
+
+    def peak_angle(self, scores: np.ndarray, logits: bool = True) -> int:
+        """The bin of one pixel's angle scores: the argmax of the probabilities smoothed by a
+        Gaussian of ``angle_sigma`` bins that wraps at pi. A one-hot-trained head spreads its mass
+        over neighbouring bins; one sharp outlier bin should not outvote a broad mode."""
+        if self.angle_sigma <= 0:
+            return int(np.argmax(scores))
+        p = 1.0 / (1.0 + np.exp(-scores)) if logits else scores
+        return int(np.argmax(_circular_kernel(self.num_bins, self.angle_sigma) @ p))
 
     def _peak_centre(self, q: np.ndarray, r: int, c: int, scale: float) -> tuple[float, float]:
         """Sub-pixel centre of a peak: the quality-weighted centroid of its blob.
@@ -173,3 +199,27 @@ class GraspMapCodec:
         weights = window[rr, cc]
         return (r0 + float((rr * weights).sum() / weights.sum()),
                 c0 + float((cc * weights).sum() / weights.sum()))
+
+
+@functools.lru_cache(maxsize=8)
+def _circular_kernel(num_bins: int, sigma: float) -> np.ndarray:
+    k = np.arange(num_bins)
+    d = np.abs(k[:, None] - k[None, :])
+    d = np.minimum(d, num_bins - d)
+    return np.exp(-0.5 * (d / sigma) ** 2)
+
+
+def _region_pixels(g: Grasp, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the map pixels whose centres lie in ``g``, plus the pixel holding its centre
+    (so a tiny grasp still marks one), rasterised in its bounding box only."""
+    corners = g.corners
+    x0, y0 = np.maximum(np.floor(corners.min(axis=0)).astype(int), 0)
+    x1, y1 = np.minimum(np.ceil(corners.max(axis=0)).astype(int) + 1, [w, h])
+    rows = cols = np.zeros(0, np.int64)
+    if x0 < x1 and y0 < y1:
+        rr, cc = np.nonzero(g._raster((x0, y0, x1, y1), 1))
+        rows, cols = rr.astype(np.int64) + y0, cc.astype(np.int64) + x0
+    col, row = int(math.floor(g.x)), int(math.floor(g.y))
+    if 0 <= row < h and 0 <= col < w and not np.any((rows == row) & (cols == col)):
+        rows, cols = np.append(rows, row), np.append(cols, col)
+    return rows, cols

@@ -54,7 +54,7 @@ class OGTAG(TagMethod):
         c = self.config
         quality = np.where(box_mask(box, c.map_size, c.input_size), maps["quality"], 0.0)
         size = (c.input_size, c.input_size)
-        found = self.tag.codec.decode(quality, maps["angle"], maps["width"], size, top_k)
+        found = self.tag.codec.decode(quality, maps["angle"], maps["width"], size, top_k, angle_logits=False)
         return [encoding.transform.to_original(g) for g in found]
 
     @torch.no_grad()

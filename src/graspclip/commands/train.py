@@ -52,14 +52,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
     m.add_argument("--fusion", nargs="+", default=S, metavar="KIND",
                    help="grounding per stage, e.g. cog fag (default), cog cog, fag")
     m.add_argument("--init", metavar="MODEL", default=S, help="fine-tune a saved model directory")
+    m.add_argument("--model-option", dest="model_options", type=key_value, action="append", default=S,
+                   metavar="KEY=VALUE", help="loss option of the model, e.g. angle_label_sigma=2 or target_weight=1 "
+                                             "(repeatable; docs/training.md)")
     o = parser.add_argument_group("optimisation")
     o.add_argument("--epochs", type=int, default=S, help="epochs (default 500, the paper's)")
     o.add_argument("--steps", type=int, default=S, help="optimizer steps in all (overrides --epochs)")
     o.add_argument("--batch-size", dest="batch_size", type=int, default=S, help="per process (default 1)")
     o.add_argument("--lr", type=float, default=S, help="Adam learning rate (default 1e-4)")
+    o.add_argument("--lr-schedule", dest="lr_schedule", choices=("constant", "cosine"), default=S,
+                   help="constant (default) or cosine decay to 0 over --schedule-steps")
+    o.add_argument("--schedule-steps", dest="schedule_steps", type=int, default=S,
+                   help="length of the cosine decay in steps (fixed when the run starts)")
+    o.add_argument("--warmup-steps", dest="warmup_steps", type=int, default=S, help="linear warm-up (default 0)")
     o.add_argument("--weight-decay", dest="weight_decay", type=float, default=S, help="default 1e-4")
     o.add_argument("--seed", type=int, default=S)
     r = parser.add_argument_group("running")
+    r.add_argument("--val-data", dest="val_data", metavar="DIR", default=S,
+                   help="validate on this dataset's split test side (another seed) instead of --data's, "
+                        "so RUN/best is never picked on the test side")
     r.add_argument("--eval-every", dest="eval_every", type=int, default=S,
                    help="validate every N steps and at the end (default 500; 0: only at the end)")
     r.add_argument("--no-eval", dest="validation", action="store_false", default=S,
@@ -82,8 +93,9 @@ def build_config(args: argparse.Namespace):
     from ..train.loop import CONFIG_FILE
 
     flags = {k: v for k, v in vars(args).items() if k in TrainConfig.__dataclass_fields__}
-    if "encoder_options" in flags:
-        flags["encoder_options"] = dict(flags["encoder_options"])
+    for name in ("encoder_options", "model_options"):
+        if name in flags:
+            flags[name] = dict(flags[name])
     base = {}
     if args.config:
         base = TrainConfig.load(args.config).to_dict()

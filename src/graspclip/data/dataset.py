@@ -5,7 +5,10 @@ Each item is a dict::
     image        float32 (3, H, W) in [0, 1]
     instruction  str
     grasps       float32 (N, 5): x, y, theta, width, height in the returned image's pixels
-    maps         {"quality": (1, h, w), "angle": (num_bins, h, w), "width": (1, h, w)}  (with map_size)
+    maps         {"quality": (1, h, w), "angle": (num_bins, h, w), "width": (1, h, w)}  (with map_size;
+                 ``sparse_angle``: "angle_index" (M,) instead of "angle", see GraspMapCodec.encode;
+                 ``target_mask``: also "target" (1, h, w), the share of each map pixel on a part
+                 the instruction means, see graspclip.data.regions)
     meta         dict: sample_id, scene, scene_id, kind, task, template_id, target_instance,
                  target_category, targets, augment (what was applied)
     instance     int64 (H, W), object index or -1          (with_masks)
@@ -41,6 +44,12 @@ from .reader import AUGMENT_STREAM, TEMPLATE_SETS, DatasetReader, check_choice, 
 FITS = ("stretch", "letterbox")
 MASK_FILES = ("instance.png", "part.png")
 DEPTH_FILE = "depth.png"
+
+
+def has_masks(root: str | os.PathLike, split: str, side: str) -> bool:
+    """Whether every scene of the split's side has instance and part masks (imported data may not)."""
+    reader = DatasetReader(root)
+    return all(reader.has_file(s["scene"], f) for s in reader.select(split, side) for f in MASK_FILES)
 
 
 def _size_pair(size: int | Sequence[int] | None) -> tuple[int, int] | None:
@@ -90,7 +99,8 @@ class GraspDataset(Dataset):
                  image_size: int | Sequence[int] | None = None, map_size: int | Sequence[int] | None = None,
                  codec: GraspMapCodec | None = None, templates: str = "train", seed: int = 0,
                  augment: Augment | None = None, with_masks: bool = False, with_depth: bool = False,
-                 verify: bool = True, fit: str = "stretch") -> None:
+                 verify: bool = True, fit: str = "stretch", sparse_angle: bool = False,
+                 target_mask: bool = False) -> None:
         self.reader = DatasetReader(root, verify=verify)
         self.split, self.side, self.templates, self.seed = split, side, templates, seed
         self.items = self.reader.select(split, side)
@@ -99,14 +109,15 @@ class GraspDataset(Dataset):
         self.codec = codec or GraspMapCodec()
         self.augment = augment
         self.with_masks, self.with_depth = with_masks, with_depth
+        self.sparse_angle, self.target_mask = sparse_angle, target_mask
         self.epoch = 0
         check_choice(templates, TEMPLATE_SETS, "template set")
         check_choice(fit, FITS, "fit")
         if fit == "letterbox" and self.image_size is not None and self.image_size[0] != self.image_size[1]:
             raise GraspclipError(f"fit='letterbox' pads to a square; image_size {self.image_size} is not one")
         self.fit = fit
-        if with_masks:
-            self._require_files(MASK_FILES, "with_masks")
+        if with_masks or target_mask:
+            self._require_files(MASK_FILES, "with_masks" if with_masks else "target_mask")
         if with_depth:
             self._require_files((DEPTH_FILE,), "with_depth")
 
@@ -134,7 +145,7 @@ class GraspDataset(Dataset):
         sample = self.reader.sample(s, instruction_rng(self.seed, s["id"], self._epoch_key()), self.templates)
         image = self.reader.rgb(s["scene"])
         grasps: list[Grasp] = list(sample.grasps)
-        need_labels = self.with_masks
+        need_labels = self.with_masks or (self.target_mask and self.map_size is not None)
         labels = [self.reader.instance_seg(s["scene"]), self.reader.part_seg(s["scene"])] if need_labels else []
         depth = self.reader.depth(s["scene"]) if self.with_depth else None
         applied = None
@@ -165,10 +176,17 @@ class GraspDataset(Dataset):
             "meta": {**sample.meta, "augment": applied},
         }
         if self.map_size is not None:
-            maps = self.codec.encode(grasps, (h, w), self.map_size)
+            maps = self.codec.encode(grasps, (h, w), self.map_size, sparse_angle=self.sparse_angle)
             item["maps"] = {"quality": torch.from_numpy(maps["quality"])[None],
-                            "angle": torch.from_numpy(maps["angle"]),
                             "width": torch.from_numpy(maps["width"])[None]}
+            angle = "angle_index" if self.sparse_angle else "angle"
+            item["maps"][angle] = torch.from_numpy(maps[angle])
+            if self.target_mask:
+                from .regions import target_regions
+
+                _, parts = target_regions(labels[0], labels[1], sample.meta, self.reader.ontology)
+                share = _resize(parts.astype(np.float32), self.map_size, nearest=False)
+                item["maps"]["target"] = torch.from_numpy(np.clip(share, 0.0, 1.0))[None]
         if self.with_masks:
             item["instance"] = torch.from_numpy(labels[0].astype(np.int64))
             item["part"] = torch.from_numpy(labels[1].astype(np.int64))
@@ -193,8 +211,20 @@ def collate_grasp_batch(items: Sequence[dict]) -> dict:
     if "letterbox" in items[0]:
         batch["letterbox"] = [it["letterbox"] for it in items]
     if "maps" in items[0]:
-        batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]}
+        batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]
+                         if k != "angle_index"}
+        if "angle_index" in items[0]["maps"]:  # flat indices over the whole batch: offset per sample
+            _, h, w = items[0]["maps"]["quality"].shape
+            batch["maps"]["angle_index"] = _batch_angle_index([it["maps"]["angle_index"] for it in items], h * w)
     for key in ("instance", "part", "depth"):
         if key in items[0]:
             batch[key] = torch.stack([it[key] for it in items])
     return batch
+
+
+
+def _batch_angle_index(per_sample: Sequence[torch.Tensor], pixels: int) -> torch.Tensor:
+    """Per-sample (pixel, bin) rows -> batch rows: sample b's pixels come after the b * ``pixels``
+    of the samples before it, as in a flattened (B, h, w) mask."""
+    rows = [index + torch.tensor([b * pixels, 0], dtype=index.dtype) for b, index in enumerate(per_sample)]
+    return torch.cat(rows) if rows else torch.zeros((0, 2), dtype=torch.long)

@@ -51,7 +51,8 @@ PRESETS: dict[str, dict] = {
 _CPU = PRESETS[DEFAULT_PRESET]
 _TUPLE_FIELDS = ("fusion", "stage_dims", "decoder_dims", "decoder_upsample")
 # Fields added after models were saved, with the value that reproduces those models: a config.json
-# without the key was written before the field existed.
+# without the key was written before the field existed (new fields whose default is the old
+# behaviour need no entry).
 _ABSENT_MEANS = {"text_norm": False}
 
 
@@ -74,6 +75,8 @@ class ModelConfig:
     gamma: float = 1.0  # weight of the orientation loss
     angle_pos_weight: float = 10.0  # positive-bin weight in the orientation BCE (see grasp_loss)
     text_norm: bool = _CPU["text_norm"]  # LayerNorm on the language before COG / FAG (fusion.text_norm)
+    angle_label_sigma: float = 0.0  # circular smooth angle labels, Gaussian sigma in bins (0: one-hot, the paper's)
+    target_weight: float = 0.0  # weight of the auxiliary target-part mask loss (0: no such head, the paper's)
 
     def __post_init__(self) -> None:
         for name in _TUPLE_FIELDS:

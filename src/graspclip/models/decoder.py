@@ -21,6 +21,7 @@ from torch import nn
 from .fusion import group_norm
 
 HEADS = ("quality", "angle", "width")
+TARGET_HEAD = "target"  # optional auxiliary head: the pixels of the parts the instruction means (training signal)
 # Initial head biases at a plausible background rate (as RetinaNet does), so early training is
 # not spent learning that almost no pixel is a grasp centre and almost no bin is its angle.
 QUALITY_PRIOR = 0.01
@@ -57,24 +58,62 @@ class DecoderBlock(nn.Sequential):
 class GraspDecoder(nn.Module):
     """v_fag -> v_pred -> logits ``quality`` (B,1,h,w), ``angle`` (B,num_bins,h,w), ``width`` (B,1,h,w)."""
 
-    def __init__(self, in_channels: int, dims: Sequence[int], upsample: Sequence[int], num_bins: int):
+    def __init__(self, in_channels: int, dims: Sequence[int], upsample: Sequence[int], num_bins: int,
+                 target_head: bool = False):
         super().__init__()
         chans = [in_channels, *dims]
         self.body = nn.Sequential(*[DecoderBlock(a, b, f) for a, b, f in zip(chans, chans[1:], upsample)])
         self.quality = nn.Conv2d(dims[-1], 1, 1)
         self.angle = nn.Conv2d(dims[-1], num_bins, 1)
         self.width = nn.Conv2d(dims[-1], 1, 1)
+        self.target = nn.Conv2d(dims[-1], 1, 1) if target_head else None
         nn.init.constant_(self.quality.bias, _prior_bias(QUALITY_PRIOR))
         nn.init.constant_(self.angle.bias, _prior_bias(1.0 / num_bins))
 
-    def forward(self, v_fag: torch.Tensor) -> dict[str, torch.Tensor]:
+    def forward(self, v_fag: torch.Tensor, grasp_pixels: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """``grasp_pixels`` (B, h, w) bool, in training: the angle head runs only there and returns
+        ``angle_rows`` (N, num_bins) instead of the ``angle`` map. The loss reads no other pixel of
+        it, and the full map is num_bins channels at map resolution: the largest tensor of a step."""
         v_pred = self.body(v_fag)
-        return {"quality": self.quality(v_pred), "angle": self.angle(v_pred), "width": self.width(v_pred)}
+        out = {"quality": self.quality(v_pred), "width": self.width(v_pred)}
+        if grasp_pixels is None:
+            out["angle"] = self.angle(v_pred)
+        else:
+            rows = v_pred.permute(0, 2, 3, 1)[grasp_pixels]
+            out["angle_rows"] = F.linear(rows, self.angle.weight.flatten(1), self.angle.bias)
+        if self.target is not None:
+            out[TARGET_HEAD] = self.target(v_pred)
+        return out
+
+
+def circular_label_kernel(num_bins: int, sigma: float) -> torch.Tensor | None:
+    """(num_bins, num_bins) Gaussian over the circular bin distance (angles wrap at pi), peak 1;
+    None for sigma 0 (one-hot labels, the paper's)."""
+    if sigma <= 0:
+        return None
+    k = torch.arange(num_bins, dtype=torch.float32)
+    d = (k[:, None] - k[None, :]).abs()
+    d = torch.minimum(d, num_bins - d)
+    return torch.exp(-0.5 * (d / sigma) ** 2)
+
+
+def angle_rows_target(targets: dict[str, torch.Tensor], grasp: torch.Tensor, num_bins: int) -> torch.Tensor:
+    """The angle target at the grasp pixels (N, num_bins), from a dense ``angle`` map or the
+    codec's sparse ``angle_index`` rows (pixel of the flattened (B, h, w) batch, bin)."""
+    if "angle" in targets:
+        return targets["angle"].permute(0, 2, 3, 1)[grasp]
+    index = targets["angle_index"].long()
+    row_of = grasp.flatten().long().cumsum(0) - 1  # pixel -> its row among the grasp pixels
+    rows = torch.zeros(int(grasp.sum()), num_bins, dtype=torch.float32, device=grasp.device)
+    rows[row_of[index[:, 0]], index[:, 1]] = 1.0
+    return rows
 
 
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
-               angle_pos_weight: float) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """beta * BCE(quality) + gamma * BCE(angle) + BCE(width), all on logits.
+               angle_pos_weight: float, label_kernel: torch.Tensor | None = None,
+               target_weight: float = 0.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """beta * BCE(quality) + gamma * BCE(angle) + BCE(width), all on logits
+    (+ ``target_weight`` * BCE(target) with the auxiliary target head).
 
     Quality: BCE over every pixel, as the paper states.
 
@@ -86,17 +125,32 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     too: in a measured overfitting run the decoded widths stayed at 1-2 px for a 23-px target
     for 100+ steps. Weighting each grasp pixel's right angle bin by about ten makes it count
     against its 119 wrong ones (ten learned fastest of 1, 10 and 119 on that run).
+
+    ``label_kernel`` (:func:`circular_label_kernel`) turns the one-hot angle labels into circular
+    smooth labels (as in rotated-object detection): a bin next to the right one is nearly right,
+    which one-hot BCE does not say; where several grasps overlap, the labels' maximum.
+
+    Target: BCE over every pixel against the mask of the parts the instruction means
+    (:func:`graspclip.data.regions.target_regions`), a dense which-object-and-part signal.
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)
-    # Gather the grasp pixels first (rows of num_bins): BCE over the few of them, not the whole map.
     grasp = q_target[:, 0] > 0  # (B, h, w)
     count = grasp.sum().clamp(min=1)  # a batch without grasps: angle and width cost 0 (not NaN)
     at_grasps = lambda t: t.permute(0, 2, 3, 1)[grasp]  # (N, C)
+    a_logit = outputs["angle_rows"] if "angle_rows" in outputs else at_grasps(outputs["angle"])
+    a_target = angle_rows_target(targets, grasp, a_logit.shape[1]).to(a_logit.dtype)
+    if label_kernel is not None and len(a_target):
+        a_target = (a_target @ label_kernel.to(a_target)).clamp(max=1.0)
     pos_weight = torch.tensor(angle_pos_weight, dtype=q_logit.dtype, device=q_logit.device)
-    ori = F.binary_cross_entropy_with_logits(at_grasps(outputs["angle"]), at_grasps(targets["angle"]),
-                                             pos_weight=pos_weight, reduction="none").mean(dim=1).sum() / count
+    ori = F.binary_cross_entropy_with_logits(a_logit, a_target, pos_weight=pos_weight,
+                                             reduction="none").mean(dim=1).sum() / count
     width = F.binary_cross_entropy_with_logits(at_grasps(outputs["width"]), at_grasps(targets["width"]),
                                                reduction="sum") / count
     total = beta * loc + gamma * ori + width
-    return total, {"quality": loc.detach(), "angle": ori.detach(), "width": width.detach()}
+    parts = {"quality": loc.detach(), "angle": ori.detach(), "width": width.detach()}
+    if target_weight > 0 and TARGET_HEAD in outputs:
+        tgt = F.binary_cross_entropy_with_logits(outputs[TARGET_HEAD], targets[TARGET_HEAD])
+        total = total + target_weight * tgt
+        parts[TARGET_HEAD] = tgt.detach()
+    return total, parts

@@ -25,7 +25,7 @@ from torch import nn
 from ..errors import GraspclipError
 from ..grasp import Grasp
 from .config import ModelConfig
-from .decoder import HEADS, GraspDecoder, grasp_loss
+from .decoder import HEADS, TARGET_HEAD, GraspDecoder, circular_label_kernel, grasp_loss
 from .encoders import FrozenEncoder, create_encoder
 from .features import TextFeatures, VisualFeatures
 from .fusion import TaskOrientedFusion
@@ -64,12 +64,26 @@ class GraspCLIP(nn.Module):
                                          self.encoder.token_dim, config.high_dim, config.stage_dims,
                                          config.num_heads, config.ffn_ratio, text_norm=config.text_norm)
         self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
-                                    self.codec.num_bins)
+                                    self.codec.num_bins, target_head=config.target_weight > 0)
+        label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
+        self.register_buffer("label_kernel", label_kernel, persistent=False)
         self._text_cache: OrderedDict[str, TextFeatures] = OrderedDict()
 
     @property
     def device(self) -> torch.device:
         return next(self.decoder.parameters()).device
+
+    def set_training_options(self, **options) -> "GraspCLIP":
+        """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
+        model); a target_weight > 0 on a model without the target head adds a fresh one."""
+        from dataclasses import replace
+
+        self.config = replace(self.config, **options)  # validated again by __post_init__
+        if self.config.target_weight > 0 and self.decoder.target is None:
+            self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
+        kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)
+        self.label_kernel = None if kernel is None else kernel.to(self.device)
+        return self
 
     def trainable_parameters(self) -> list[nn.Parameter]:
         return [p for m in (self.fusion, self.decoder) for p in m.parameters()]
@@ -106,11 +120,13 @@ class GraspCLIP(nn.Module):
         self._text_cache.clear()
 
     # ---- network --------------------------------------------------------------------------
-    def forward_features(self, visual: VisualFeatures, text: TextFeatures) -> dict[str, torch.Tensor]:
-        """Fusion + decoder on (possibly cached) encoder outputs -> logits maps."""
+    def forward_features(self, visual: VisualFeatures, text: TextFeatures,
+                         grasp_pixels: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """Fusion + decoder on (possibly cached) encoder outputs -> logits maps. ``grasp_pixels``
+        (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``)."""
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
-        return self.decoder(self.fusion(visual, text)["v_fag"])
+        return self.decoder(self.fusion(visual, text)["v_fag"], grasp_pixels)
 
     def forward(self, images: torch.Tensor, instructions: Sequence[str]) -> dict[str, torch.Tensor]:
         """``images`` (B, 3, H, W) in [0, 1], one instruction each -> logits ``quality`` (B, 1, h, w),
@@ -119,12 +135,15 @@ class GraspCLIP(nn.Module):
 
     def loss(self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]):
         """(total, parts): beta * BCE(quality) + gamma * BCE(angle) + BCE(width); see ``grasp_loss``."""
-        for name in HEADS:
-            if outputs[name].shape != targets[name].shape:
+        for name in (*HEADS, TARGET_HEAD):
+            if name in outputs and name in targets and outputs[name].shape != targets[name].shape:
                 raise GraspclipError(f"target {name} has shape {tuple(targets[name].shape)}, "
                                      f"the model outputs {tuple(outputs[name].shape)}")
+        if self.config.target_weight > 0 and TARGET_HEAD not in targets:
+            raise GraspclipError("this model trains a target head (target_weight > 0), but the batch has no "
+                                 "target masks (a dataset with instance and part masks is needed)")
         c = self.config
-        return grasp_loss(outputs, targets, c.beta, c.gamma, c.angle_pos_weight)
+        return grasp_loss(outputs, targets, c.beta, c.gamma, c.angle_pos_weight, self.label_kernel, c.target_weight)
 
     def encode_targets(self, grasps: Sequence[Sequence[Grasp]]) -> dict[str, torch.Tensor]:
         """Batched target maps (through this model's codec) for grasps in *input* pixels."""

@@ -40,9 +40,11 @@ def build_model(cfg: TrainConfig) -> nn.Module:
         if clash:
             raise GraspclipError(f"--init {cfg.init} was trained with other settings: {', '.join(clash)}; "
                                  "leave these options out to fine-tune it as it is")
+        if cfg.model_options:
+            model.set_training_options(**cfg.model_options)
         return model
     preset = asked.pop("preset", DEFAULT_PRESET)
-    return GraspCLIP(ModelConfig.from_preset(preset, **asked))
+    return GraspCLIP(ModelConfig.from_preset(preset, **asked, **(cfg.model_options or {})))
 
 
 def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
@@ -50,26 +52,48 @@ def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
     side with ``mix_data``, the share ``mix_ratio`` of each epoch drawn from that dataset's
     ``mix_split`` train side (:class:`MixedDataset`)."""
     from ..data.augment import Augment
-    from ..data.dataset import GraspDataset
+    from ..data.dataset import GraspDataset, has_masks
 
     train = side == "train"
 
     def grasp_dataset(root: str, split: str) -> GraspDataset:
+        extra = {}
+        if train:  # the cheaper target forms the model's loss takes, and its auxiliary target masks
+            extra = dict(sparse_angle=sparse_heads(model),
+                         target_mask=getattr(model.config, "target_weight", 0) > 0)
+        else:
+            extra = dict(with_masks=has_masks(root, split, side))  # failure modes of the validation
         return GraspDataset(root, split, side=side, image_size=model.config.input_size,
                             map_size=model.config.map_size if train else None, codec=model.codec,
                             templates=cfg.templates if train else "train", seed=cfg.seed if train else EVAL_SEED,
-                            augment=Augment() if (train and cfg.augment) else None, fit="letterbox")
+                            augment=Augment() if (train and cfg.augment) else None, fit="letterbox", **extra)
 
+    if not train and cfg.val_data:
+        return grasp_dataset(cfg.val_data, cfg.split)
     primary = grasp_dataset(cfg.data, cfg.split)
     if not (train and cfg.mix_data):
         return primary
     return MixedDataset(primary, grasp_dataset(cfg.mix_data, cfg.mix_split), cfg.mix_ratio, cfg.seed)
 
 
+def sparse_heads(model: nn.Module) -> bool:
+    """Whether the model's forward_features takes ``grasp_pixels`` (angle head at grasp pixels only)."""
+    import inspect
+
+    fn = getattr(model, "forward_features", None)
+    return fn is not None and "grasp_pixels" in inspect.signature(fn).parameters
+
+
 VALIDATION_SIDES = ("val", "test")  # validate on a split's val side where it has one (imported datasets)
 
 
 def validation_side(cfg: TrainConfig) -> str:
+    if cfg.val_data:  # another dataset (seed): its whole split is unseen, so its test side is used
+        return "test"
+    return _own_validation_side(cfg)
+
+
+def _own_validation_side(cfg: TrainConfig) -> str:
     """Where a run validates (and picks RUN/best): the split's ``val`` side when the dataset has
     one, so that choosing a checkpoint never looks at the test side; else ``test`` (generated
     datasets have no val side; their validation is a progress report, and the shipped model is

@@ -36,12 +36,16 @@ DEFAULT_LOG_EVERY = 10
 DEFAULT_CHECKPOINT_EVERY = 200
 TEMPLATE_SETS = ("train", "heldout")
 DEVICES = ("auto", "cpu", "cuda")
+LR_SCHEDULES = ("constant", "cosine")  # cosine: linear warm-up over warmup_steps, then cosine decay to 0
+# ModelConfig fields a run may set through model_options, also on an --init model (they change
+# the loss, or add the auxiliary head, but not the trained network's shape).
+MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight")
 
 DEFAULT_MIX_SPLIT = "scene"  # a generated dataset's split whose train side is mixed in
 
-RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "eval_every", "eval_samples", "log_every",
+RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "val_data", "eval_every", "eval_samples", "log_every",
                             "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
-_PATH_FIELDS = ("data", "out", "init", "cache", "mix_data")
+_PATH_FIELDS = ("data", "out", "init", "cache", "mix_data", "val_data")
 
 
 @dataclass
@@ -53,6 +57,7 @@ class TrainConfig:
     encoder: str | None = None
     encoder_options: dict | None = None
     fusion: tuple[str, ...] | None = None
+    model_options: dict | None = None  # ModelConfig loss fields (MODEL_OPTIONS), e.g. {"angle_label_sigma": 2}
     init: str | None = None  # a saved model (save_pretrained directory) to fine-tune
     mix_data: str | None = None  # a second dataset whose training samples are mixed in (fine-tuning)
     mix_split: str = DEFAULT_MIX_SPLIT  # its split whose train side is used
@@ -61,11 +66,15 @@ class TrainConfig:
     steps: int | None = None  # optimizer steps in all; overrides epochs
     batch_size: int = PAPER_BATCH_SIZE  # per process; the global batch is batch_size x world size
     lr: float = PAPER_LR
+    lr_schedule: str = "constant"
+    warmup_steps: int = 0
+    schedule_steps: int | None = None  # the cosine schedule's length (fixed up front, so --steps may grow)
     weight_decay: float = DEFAULT_WEIGHT_DECAY
     seed: int = 0
     augment: bool = False
     templates: str = "train"
-    validation: bool = True  # on the split's test side every eval_every steps and at the end
+    validation: bool = True  # on the validation data every eval_every steps and at the end
+    val_data: str | None = None  # a dataset (another seed) whose split's test side validates and picks RUN/best
     eval_every: int = DEFAULT_EVAL_EVERY
     eval_samples: int | None = None  # validate on this many evenly spaced test samples (None = all)
     log_every: int = DEFAULT_LOG_EVERY
@@ -110,6 +119,20 @@ class TrainConfig:
             problem = _split_problem(self.mix_data, self.mix_split, "--mix-data", "--mix-split")
             if problem:
                 fail(problem)
+        if self.val_data and not (Path(self.val_data) / "manifest.json").is_file():
+            fail(f"--val-data {self.val_data} is not a dataset (no manifest.json)")
+        if self.lr_schedule not in LR_SCHEDULES:
+            fail(f"unknown lr_schedule {self.lr_schedule!r}; choose one of {', '.join(LR_SCHEDULES)}")
+        if self.lr_schedule == "cosine" and not (isinstance(self.schedule_steps, int) and self.schedule_steps > 0):
+            fail("lr_schedule cosine needs schedule_steps (--schedule-steps N), the length of the decay")
+        if not isinstance(self.warmup_steps, int) or self.warmup_steps < 0:
+            fail(f"warmup_steps must be an integer >= 0, got {self.warmup_steps!r}")
+        unknown = sorted(set(self.model_options or {}) - set(MODEL_OPTIONS))
+        if unknown:
+            fail(f"model_options {unknown} cannot be set by a run; choose from {', '.join(MODEL_OPTIONS)}")
+        for name, value in (self.model_options or {}).items():
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
+                fail(f"model option {name} must be a number >= 0, got {value!r}")
         if self.templates not in TEMPLATE_SETS:
             fail(f"unknown template set {self.templates!r}; choose one of {', '.join(TEMPLATE_SETS)}")
         if self.device not in DEVICES:
@@ -137,6 +160,16 @@ class TrainConfig:
             if values[name]:
                 values[name] = os.path.abspath(os.path.expanduser(values[name]))
         return TrainConfig(**values)
+
+    def lr_factor(self, step: int) -> float:
+        """The learning rate of optimizer step ``step`` (0-based) relative to ``lr``."""
+        import math
+
+        warm = min(1.0, (step + 1) / self.warmup_steps) if self.warmup_steps else 1.0
+        if self.lr_schedule == "constant":
+            return warm
+        t = min(step, self.schedule_steps) / self.schedule_steps
+        return warm * 0.5 * (1.0 + math.cos(math.pi * t))
 
     def total_steps(self, steps_per_epoch: int) -> int:
         if self.steps is not None:

@@ -110,8 +110,10 @@ class FeaturesForward(nn.Module):
         super().__init__()
         self.model = model
 
-    def forward(self, visual, text):
-        return self.model.forward_features(visual, text)
+    def forward(self, visual, text, grasp_pixels=None):
+        if grasp_pixels is None:
+            return self.model.forward_features(visual, text)
+        return self.model.forward_features(visual, text, grasp_pixels=grasp_pixels)
 
 
 def wrap_for_training(model: nn.Module, info: DistInfo) -> nn.Module:

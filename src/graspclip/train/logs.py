@@ -20,7 +20,8 @@ from ..data.format import write_bytes_atomic
 METRICS_FILE = "metrics.csv"
 TENSORBOARD_DIR = "tb"
 BASE_COLUMNS = ("step", "epoch", "lr", "samples_per_s", "loss")
-VAL_COLUMNS = ("val_success", "val_ci_low", "val_ci_high", "val_j_at_k", "val_n")
+VAL_MODES = ("off_object", "wrong_object", "wrong_part", "rectangle_angle", "rectangle_offset")  # graspclip.failures
+VAL_COLUMNS = ("val_success", "val_ci_low", "val_ci_high", "val_j_at_k", "val_n") + tuple(f"val_{m}" for m in VAL_MODES)
 
 
 def loss_columns(parts: Iterable[str]) -> tuple[str, ...]:

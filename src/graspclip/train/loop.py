@@ -41,13 +41,13 @@ from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import evaluate
 from ..models.runtime import flushed_denormals
-from .build import build_model, open_dataset, save_model, trainable_parameters, validation_side
+from .build import build_model, open_dataset, save_model, sparse_heads, trainable_parameters, validation_side
 from .cache import FeatureCache
 from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
 from .config import TrainConfig
 from .ddp import (DistInfo, any_rank, barrier, gather_tensor, init_distributed, mean_across_ranks,
                   shutdown_distributed, wrap_for_training)
-from .logs import MetricsLog, progress_bar
+from .logs import VAL_MODES, MetricsLog, progress_bar
 from .rng import PER_PROCESS, capture_rng, preserved_rng, restore_rng, seed_everything
 from .sampler import ResumableSampler
 
@@ -108,6 +108,7 @@ class _Session:
     features: FeatureCache
     state: TrainState
     resumed: int | None
+    sparse: bool = False  # the model takes grasp_pixels (angle head at grasp pixels only)
     log: MetricsLog | None = None  # created at the first step, when the loss parts are known
     saved_at: int | None = None
     evaluated_at: int | None = None
@@ -194,7 +195,7 @@ class Trainer:
         state, resumed = self._resume(run_dir, model, optimizer, info)
         return _Session(info, run_dir, model, wrap_for_training(model, info), train_ds, eval_ds, sampler,
                         steps_per_epoch, cfg.total_steps(steps_per_epoch), optimizer, features, state, resumed,
-                        saved_at=resumed, evaluated_at=resumed)
+                        sparse=sparse_heads(model), saved_at=resumed, evaluated_at=resumed)
 
     def _prepare_run_dir(self, run_dir: Path, info: DistInfo) -> None:
         """Refuse a run directory that holds another experiment; write (or refresh) config.json."""
@@ -272,7 +273,10 @@ class Trainer:
         visual = s.features.visual(batch["image"])
         text = s.features.text(batch["instruction"])
         targets = {k: v.to(s.info.device, non_blocking=True) for k, v in batch["maps"].items()}
-        total, parts = s.model.loss(s.net(visual, text), targets)
+        grasp_pixels = targets["quality"][:, 0] > 0 if s.sparse else None
+        for group in s.optimizer.param_groups:
+            group["lr"] = self.config.lr * self.config.lr_factor(s.state.step)
+        total, parts = s.model.loss(s.net(visual, text, grasp_pixels), targets)
         loss = float(total.detach())
         if not math.isfinite(loss):
             raise GraspclipError(f"the loss is {loss} at step {s.state.step + 1}; the last checkpoint holds the "
@@ -329,9 +333,11 @@ class Trainer:
                 report = evaluate(s.model, s.eval_ds, self.config.split, getattr(s.eval_ds, "side", "test"),
                                   max_samples=self.config.eval_samples, features=s.features)
             if s.log is not None:  # None only when a finished run is resumed just to finalise it
+                modes = report.failures
+                shares = {f"val_{m}": modes.share(m) for m in VAL_MODES} if modes is not None else {}
                 s.log.log(state.step, {"val_success": report.success.rate, "val_ci_low": report.success.ci_low,
                                        "val_ci_high": report.success.ci_high, "val_j_at_k": report.j_at_k.rate,
-                                       "val_n": report.n})
+                                       "val_n": report.n, **shares})
             if report.n and (state.best_success is None or report.success.rate > state.best_success):
                 state.best_success, state.best_step = report.success.rate, state.step
                 save_model(s.model, s.run_dir / BEST_DIR, {"step": state.step, "validation": report.to_dict(),

@@ -1,0 +1,34 @@
+"""The pixels an instruction means: its target objects, and on them the parts its task needs.
+
+One home for the question "is this pixel on the right object / the right part?", asked by the
+auxiliary target-mask loss (training) and by the failure modes of an evaluation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def needed_parts(ontology, category: str, task: str | None) -> tuple[str, ...] | None:
+    """The parts of ``category`` a grasp for ``task`` must hold; None when any part will do (no
+    task, or a category the ontology does not know, as in imported data)."""
+    if task is None or ontology is None or category not in ontology.categories:
+        return None
+    return ontology.affordance(category, task) or None
+
+
+def target_regions(instance: np.ndarray, part: np.ndarray, meta: dict, ontology) -> tuple[np.ndarray, np.ndarray]:
+    """(on a target object, on a part of a target that the task needs), both (H, W) bool."""
+    objects = np.zeros(instance.shape, bool)
+    parts = np.zeros(instance.shape, bool)
+    names = ontology.parts if ontology is not None else ()
+    for t in meta.get("targets", []):
+        on = instance == int(t["index"])
+        objects |= on
+        needed = needed_parts(ontology, t["category"], meta.get("task"))
+        if needed is None:
+            parts |= on
+        else:
+            ids = [names.index(p) for p in needed if p in names]
+            parts |= on & np.isin(part, ids)
+    return objects, parts
