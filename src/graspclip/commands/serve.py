@@ -20,7 +20,8 @@ def configure(parser) -> None:
                         help="inference workers, each with its own copy of the model "
                              "(default: one per core, at most 4)")
     parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
-                        help=f"seconds per request, queueing included, before a 504 (default {DEFAULT_TIMEOUT_S:g})")
+                        help=f"seconds per request, from its headers to its answer: a body not received by "
+                             f"then gets a 408, an answer not ready a 504 (default {DEFAULT_TIMEOUT_S:g})")
     parser.add_argument("--queue", type=int, default=DEFAULT_QUEUE_SIZE,
                         help=f"requests that may wait for a worker before a 503 (default {DEFAULT_QUEUE_SIZE})")
 
@@ -43,12 +44,18 @@ def run(args) -> int:
     from ..serve.app import create_app
     from ..serve.inference import configure_threads, load_models
     from ..serve.limits import ServeLimits
+    from ..serve.server import http_protocol
 
+    from ..models.serialization import check_saved_model
+
+    check_saved_model(args.model)  # a bad model directory is named before the slow load
     threads = configure_threads(args.workers)
     models = load_models(args.model, args.workers)
     app = create_app(models, ServeLimits(timeout_s=args.timeout, queue_size=args.queue), threads_per_worker=threads)
     print(f"graspclip serve: {args.workers} worker(s) x {threads} thread(s), model {args.model or '(shipped)'}, "
           f"http://{args.host}:{args.port}/", flush=True)
     # One uvicorn process: the workers are threads inside it, so they share the loaded pool.
-    uvicorn.run(app, host=args.host, port=args.port, log_level="info", timeout_graceful_shutdown=5)
+    # http_protocol: uvicorn's own, answering malformed HTTP in the service's JSON error shape.
+    uvicorn.run(app, host=args.host, port=args.port, log_level="info", timeout_graceful_shutdown=5,
+                http=http_protocol())
     return 0

@@ -7,7 +7,10 @@
     GET  /openapi.json, /docs
 
 Every failure is ``{"error": {"code", "message"}}`` with a 4xx/5xx status: handlers raise
-``ApiError`` and anything unexpected becomes a logged 500, so no request can stop the server.
+``ApiError`` and anything unexpected becomes a logged 500 (``server.LastResort``), so no request
+can stop the server; malformed HTTP gets the same shape from ``server.http_protocol``. One
+deadline, ``--timeout``, covers a request from its headers to its answer: reading the body,
+decoding, queueing and inference.
 The page's files and example images come from a fixed list read at start-up: no request
 names a file on disk.
 """
@@ -23,13 +26,14 @@ from typing import Any, Sequence
 from .. import __version__
 from ..errors import GraspclipError
 from . import inference
-from .errors import (BAD_REQUEST, GATEWAY_TIMEOUT, INTERNAL, UNAVAILABLE, UNPROCESSABLE, UNSUPPORTED_MEDIA_TYPE,
-                     ApiError, error_body)
+from .errors import (BAD_REQUEST, GATEWAY_TIMEOUT, REQUEST_TIMEOUT, UNAVAILABLE, UNPROCESSABLE,
+                     UNSUPPORTED_MEDIA_TYPE, ApiError, error_body)
 from .inputs import build_request, check_size_header, parse_form, parse_json, too_large
 from .limits import MAX_CONCURRENT_DECODES, MAX_FORM_FIELDS, MAX_FORM_FILES, ServeLimits
 from .poses import build_calibration, poses_available
 from .pool import PoolFull, WorkerPool
 from .schema import REQUEST_BODY, ErrorResponse, Example, GraspsResponse, HealthResponse
+from .server import LastResort
 
 log = logging.getLogger("graspclip.serve")
 
@@ -39,7 +43,8 @@ ASSETS = {"app.js": "text/javascript", "style.css": "text/css"}
 EXAMPLES_MANIFEST = "examples/examples.json"
 RETRY_AFTER_S = 1  # what a 503 tells the client to wait
 STATUS_CODES = {404: "not_found", 405: "method_not_allowed", 413: "request_too_large", 415: "unsupported_media_type"}
-ERRORS = {code: {"model": ErrorResponse} for code in (400, 413, 415, 422, 501, 503, 504)}
+ERRORS = {code: {"model": ErrorResponse} for code in (400, 408, 413, 415, 422, 501, 503, 504)}
+CLOSE = {"Connection": "close"}  # after a 408 the rest of the body may still be on its way
 
 
 def _static_files() -> tuple[dict[str, bytes], list[dict], dict[str, bytes]]:
@@ -101,6 +106,7 @@ def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads
         from fastapi.responses import HTMLResponse, JSONResponse, Response
         from starlette.concurrency import run_in_threadpool
         from starlette.exceptions import HTTPException as StarletteHTTPException
+        from starlette.requests import ClientDisconnect
     except ImportError:
         raise GraspclipError("`graspclip serve` needs FastAPI and uvicorn: pip install 'graspclip[serve]'") from None
 
@@ -114,14 +120,21 @@ def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads
                   description="Task-oriented grasp prediction from an RGB image and an instruction.")
     app.state.pool = pool
     app.router.on_shutdown.append(pool.close)
+    app.add_middleware(LastResort)
 
     def error(status: int, code: str, message: str, headers: dict | None = None):
         return JSONResponse(error_body(code, message), status_code=status, headers=headers)
 
     @app.exception_handler(ApiError)
     async def api_error(_request, exc: ApiError):
-        headers = {"Retry-After": str(RETRY_AFTER_S)} if exc.status == UNAVAILABLE else None
+        headers = {UNAVAILABLE: {"Retry-After": str(RETRY_AFTER_S)}, REQUEST_TIMEOUT: CLOSE}.get(exc.status)
         return error(exc.status, exc.code, exc.message, headers)
+
+    @app.exception_handler(ClientDisconnect)
+    async def client_gone(request, _exc):  # not a server fault: one line, no traceback
+        client = request.client
+        log.info("client %s disconnected before sending its whole request", client.host if client else "?")
+        return error(BAD_REQUEST, "client_disconnected", "the client went away mid-request")  # nobody reads it
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(_request, exc):
@@ -131,17 +144,16 @@ def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads
     async def validation_error(_request, exc):
         return error(UNPROCESSABLE, "invalid_request", "; ".join(str(e.get("msg")) for e in exc.errors()))
 
-    @app.exception_handler(Exception)
-    async def unexpected(_request, exc):
-        log.exception("unexpected error while serving a request")
-        return error(INTERNAL, "internal_error", f"{type(exc).__name__}: the server failed on this request; "
-                                                 "the details are in its log")
-
     @app.post("/v1/grasps", response_model=GraspsResponse, response_model_exclude_none=True, responses=ERRORS,
               openapi_extra={"requestBody": REQUEST_BODY}, summary="Grasps for an image and an instruction")
     async def grasps(request: Request):
         start = time.monotonic()
-        raw = await parse_body(request, limits)
+        try:  # a body announced but never sent must not hold a connection open for ever
+            raw = await asyncio.wait_for(parse_body(request, limits), limits.timeout_s)
+        except (asyncio.TimeoutError, TimeoutError):
+            raise ApiError(REQUEST_TIMEOUT, "body_timeout", f"the request body did not arrive within "
+                                                           f"{limits.timeout_s:g} s (a Content-Length larger than "
+                                                           "the body sent?)") from None
         try:
             async with decode_slots:
                 req = await run_in_threadpool(build_request, raw, limits, build_calibration)

@@ -16,14 +16,22 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..commands.predict import is_blank
 from .errors import BAD_REQUEST, PAYLOAD_TOO_LARGE
-from .limits import ServeLimits
+from .limits import MAX_INT_DIGITS, ServeLimits
 from .payloads import invalid, parse_calibration_text, parse_depth, parse_image
 
 JSON_FIELDS = ("image_b64", "instruction", "top_k", "heatmap", "depth_b64", "calibration")
 FORM_FIELDS = ("image", "instruction", "top_k", "heatmap", "depth", "calibration")
 DEFAULT_TOP_K = 1
 TRUE_WORDS, FALSE_WORDS = ("1", "true", "yes", "on"), ("0", "false", "no", "off", "")
+
+
+def shown(value: Any, limit: int = 40) -> str:
+    """``repr(value)`` short enough for a message (a client may send megabytes in one field)."""
+    text = repr(value)
+    size = len(value) if isinstance(value, str) else len(text)
+    return text if len(text) <= limit else f"{text[:limit - 3]}... ({size} characters)"
 
 
 @dataclass
@@ -48,7 +56,7 @@ def parse_instruction(value: Any, limits: ServeLimits) -> str:
     if not isinstance(value, str):
         raise invalid("invalid_instruction", f"instruction must be a string, got {type(value).__name__}")
     text = value.strip()
-    if not text:
+    if is_blank(text):  # blank, or only control characters (NULs): nothing to read
         raise invalid("invalid_instruction", "instruction is empty; say what to grasp, e.g. 'pick up the mug'")
     if len(text) > limits.max_instruction_chars:
         raise invalid("invalid_instruction", f"instruction has {len(text)} characters; at most "
@@ -61,11 +69,14 @@ def parse_top_k(value: Any, limits: ServeLimits) -> int:
         return DEFAULT_TOP_K
     if isinstance(value, str):  # form fields are text
         try:
+            if len(value.strip()) > MAX_INT_DIGITS:  # int() of thousands of digits is slow or refused
+                raise ValueError
             value = int(value.strip())
         except ValueError:
-            raise invalid("invalid_top_k", f"top_k must be an integer, got {value!r}") from None
+            raise invalid("invalid_top_k", f"top_k must be an integer from 1 to {limits.max_top_k}, got "
+                                           f"{shown(value)}") from None
     if isinstance(value, bool) or not isinstance(value, int):
-        raise invalid("invalid_top_k", f"top_k must be an integer, got {value!r}")
+        raise invalid("invalid_top_k", f"top_k must be an integer from 1 to {limits.max_top_k}, got {shown(value)}")
     if not 1 <= value <= limits.max_top_k:
         raise invalid("invalid_top_k", f"top_k must be between 1 and {limits.max_top_k}, got {value}")
     return value
@@ -76,7 +87,7 @@ def parse_bool(value: Any, name: str) -> bool:
         return bool(value)
     if isinstance(value, str) and value.strip().lower() in TRUE_WORDS + FALSE_WORDS:
         return value.strip().lower() in TRUE_WORDS
-    raise invalid("invalid_field", f"{name} must be true or false, got {value!r}")
+    raise invalid("invalid_field", f"{name} must be true or false, got {shown(value)}")
 
 
 def decode_b64(value: Any, name: str) -> bytes:
@@ -100,9 +111,25 @@ class RawRequest:
     depth: bytes | None = None
 
 
+class _LongInteger(ValueError):
+    """An integer in the body with more than MAX_INT_DIGITS digits."""
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise _LongInteger(len(text.lstrip("-")))
+    return int(text)
+
+
 def parse_json(body: bytes) -> RawRequest:
     try:
-        doc = json.loads(body)
+        doc = json.loads(body, parse_int=_bounded_int)
+    except _LongInteger as exc:
+        raise invalid("invalid_field", f"the body holds an integer of {exc.args[0]} digits; no field takes more "
+                                       f"than {MAX_INT_DIGITS} (top_k is 1 to 20)") from None
+    except RecursionError:  # json's C parser recurses once per level of [ or {
+        raise invalid("invalid_json", "the body nests arrays or objects too deeply to be a request",
+                      BAD_REQUEST) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise invalid("invalid_json", f"the body is not valid JSON ({exc})", BAD_REQUEST) from None
     if not isinstance(doc, dict):

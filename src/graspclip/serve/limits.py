@@ -3,7 +3,8 @@
 The service is meant for a robot cell's local network, but it must survive a careless or
 hostile client: each limit bounds memory, CPU or time per request, and breaking one gives a
 4xx JSON error instead of work. ``ServeLimits`` is passed to ``create_app`` so tests can
-shrink them; ``graspclip serve`` exposes the ones an operator tunes (workers, timeout).
+shrink them; ``graspclip serve`` exposes the ones an operator tunes (workers, timeout). The
+timeout covers a whole request: reading its body (a 408 past it), queueing and inference (504).
 """
 
 from __future__ import annotations
@@ -11,24 +12,28 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from ..images import MAX_IMAGE_SIDE
+
 MIB = 1024 * 1024
 
 # A 1280 x 960 RGB PNG of a cluttered table is ~2-3 MiB, and a 16-bit depth PNG about as much;
 # 16 MiB leaves room for both plus base64's 4/3 in JSON, and bounds what one request can pin.
 MAX_REQUEST_BYTES = 16 * MIB
-# The model letterboxes every image to its input size (224 or 320 px), so a larger side only
-# costs decode time and memory (a 4096 x 4096 RGB image is 48 MiB decoded).
-MAX_IMAGE_SIDE = 4096
+# The largest image side is graspclip.images.MAX_IMAGE_SIDE, the CLI's limit too (one constant).
 # all-MiniLM and CLIP read at most 77 tokens (~ 300 characters of English); longer text is noise.
 MAX_INSTRUCTION_CHARS = 300
 MAX_TOP_K = 20  # more grasps than this are not distinct peaks on a 320-px scene
+# Integers in a JSON body: no field takes more digits (top_k <= 20, calibration sizes are pixels).
+# Python refuses to convert over 4300 digits, and converting fewer is quadratic: refuse early.
+MAX_INT_DIGITS = 18
 MAX_CALIBRATION_BYTES = 64 * 1024  # a calibration YAML is ~1 KB
 MAX_FORM_FIELDS = 8  # instruction, top_k, heatmap, calibration, and slack for clients' extras
 MAX_FORM_FILES = 3  # image, depth, and a calibration sent as a file
 DEFAULT_TIMEOUT_S = 30.0  # per request, queueing included: a robot would rather retry than wait
 DEFAULT_QUEUE_SIZE = 16  # requests waiting for a worker; beyond this the service answers 503
 # Decoding runs before a request reaches the worker queue; bounding it keeps a burst of large
-# images from decoding at once (4 x a 4096-px RGB image is ~200 MB).
+# images from decoding at once (a flat 8192 x 8192 PNG fits in 16 MiB and decodes to 192 MiB, so
+# 4 at once is under 800 MB; photos that size do not fit the body cap).
 MAX_CONCURRENT_DECODES = 4
 
 

@@ -14,7 +14,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GraspclipError
-from ..images import decode_image
+from ..images import MIN_IMAGE_SIDE, decode_image, image_header_size
 from .errors import BAD_REQUEST, UNPROCESSABLE, UNSUPPORTED_MEDIA_TYPE, ApiError
 from .limits import ServeLimits
 
@@ -37,27 +37,22 @@ def sniff(data: bytes) -> str | None:
     return None
 
 
-def _header_size(data: bytes) -> tuple[int, int] | None:
-    """(width, height) from the image header without decoding pixels; None if unreadable."""
-    from PIL import Image
-
-    try:
-        with Image.open(io.BytesIO(data)) as im:
-            return im.size
-    except Exception:  # noqa: BLE001 - any failure here is reported by decode_image below
-        return None
-
-
 def parse_image(data: bytes, limits: ServeLimits, name: str = "image") -> np.ndarray:
     if not data:
         raise invalid("invalid_image", f"{name} is empty", BAD_REQUEST)
     if sniff(data) is None:
         raise invalid("unsupported_media_type", f"{name} must be a PNG or JPEG image", UNSUPPORTED_MEDIA_TYPE)
-    size = _header_size(data)
-    if size is not None and max(size) > limits.max_image_side:
-        raise invalid("image_too_large", f"{name} is {size[0]}x{size[1]} pixels; the largest side accepted is "
+    try:
+        width, height = image_header_size(data, name)  # the header only: no pixel is decoded yet
+    except GraspclipError as exc:
+        raise invalid("invalid_image", str(exc), BAD_REQUEST) from None
+    if max(width, height) > limits.max_image_side:
+        raise invalid("image_too_large", f"{name} is {width}x{height} pixels; the largest side accepted is "
                                          f"{limits.max_image_side} (the model works at a few hundred pixels: "
                                          "downscale it first)")
+    if min(width, height) < MIN_IMAGE_SIDE:
+        raise invalid("image_too_small", f"{name} is {width}x{height} pixels, too small to hold a grasp; the "
+                                         f"smallest side accepted is {MIN_IMAGE_SIDE}")
     try:
         return decode_image(data, name=name)
     except GraspclipError as exc:
@@ -147,6 +142,10 @@ def parse_calibration_text(value: Any, limits: ServeLimits) -> Mapping:
         data = yaml.load(value, Loader=_no_alias_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise invalid("invalid_calibration", f"calibration is not valid YAML/JSON ({exc})") from None
+    except RecursionError:  # PyYAML composes nested lists recursively
+        raise invalid("invalid_calibration", "calibration nests lists or mappings too deeply") from None
+    except ValueError:  # an integer of thousands of digits: over Python's conversion limit
+        raise invalid("invalid_calibration", "calibration holds a number too long to read") from None
     if not isinstance(data, Mapping):
         raise invalid("invalid_calibration", "calibration must be a mapping with camera, depth and gripper sections")
     return data
