@@ -125,7 +125,9 @@ def _save(image, out: Path) -> None:
 
 def _show(args) -> int:
     from ..data.show import scene_panels
+    from . import check_output_file
 
+    check_output_file(args.out)  # before drawing: a folder or read-only --out is refused at once
     reader = _reader(args.dir)
     n = len(reader.annotations)
     if not 0 <= args.index < n:
@@ -136,7 +138,9 @@ def _show(args) -> int:
 
 def _sheet(args) -> int:
     from ..data.show import contact_sheet, spread
+    from . import check_output_file
 
+    check_output_file(args.out)
     reader = _reader(args.dir)
     _save(contact_sheet(reader, spread(len(reader.annotations), args.count), columns=args.columns), args.out)
     return 0
@@ -148,17 +152,45 @@ def _verify(args) -> int:
 
     reader = _reader(args.dir)
     n = reader.verify_all() + reader.verify_extra_files()
+    bad_grasps: list[str] = []
     if reader.imported:
         # The imported splits' own rules (object groups on one side, declared sides only); every
-        # sample's ground truth must resolve (a referring sample's grasp ids exist).
+        # sample's ground truth must resolve (a referring sample's grasp ids exist); every grasp
+        # must fit its image, as the importer now requires (older imports did not check).
         problems = check_splits(reader)
-        for s in reader.samples:
-            reader.ground_truth(s)
+        bad_grasps = _grasp_problems(reader)
+        empty = sum(not reader.ground_truth(s) for s in reader.samples)
+        if empty:
+            print(f"note: {empty} samples have no positive grasp; training and evaluation leave them out",
+                  file=sys.stderr)
     else:
         problems = check_leakage(reader.manifest, reader.annotations, reader.samples)
     for p in problems:
         print(f"leakage: {p}", file=sys.stderr)
-    if problems:
-        raise GraspclipError(f"{args.dir}: {len(problems)} split leakage problem(s)")
+    for p in bad_grasps[:MAX_LISTED]:
+        print(f"grasp: {p}", file=sys.stderr)
+    if problems or bad_grasps:
+        raise GraspclipError(f"{args.dir}: {len(problems)} split leakage problem(s), {len(bad_grasps)} grasp(s) "
+                             f"that do not fit their image")
     print(f"{args.dir}: {n} files match the manifest; no split leakage")
     return 0
+
+
+MAX_LISTED = 20  # problems printed one per line; the count covers all
+
+
+def _grasp_problems(reader) -> list[str]:
+    """Imported grasp records that cannot be ground truth (no area, off the image), one line each."""
+    from ..data.importers import store
+    from ..data.importers.parsing import grasp_problem
+
+    out = []
+    for line in reader.annotations:
+        shape = reader.image_shape(line["scene"])
+        source = line.get("source", {})
+        for rec in store.records(line):
+            problem = grasp_problem(store.record_grasp(rec), shape)
+            if problem:  # the source file and line, where the import kept them
+                origin = f" ({source['grasps']}:{rec['line']})" if "grasps" in source and "line" in rec else ""
+                out.append(f"scene {line['scene']} grasp {rec['id']}{origin}: {problem}")
+    return out

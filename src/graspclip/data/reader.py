@@ -138,8 +138,23 @@ class DatasetReader:
             raise GraspclipError(problem)
 
     def select(self, split: str, side: str) -> list[dict]:
+        """The samples of one split side, less any imported sample without ground truth.
+
+        Older imports wrote a sample for an image with no positive grasp (an empty Jacquard file,
+        an all-NaN Cornell cpos; the importer now leaves them out): scored, it can only fail;
+        trained on, it says "nothing here is graspable". :meth:`without_ground_truth` counts them.
+        """
         self.check_split(split, side)
-        return [s for s in self.samples if s["splits"].get(split) == side]
+        return [s for s in self.samples if s["splits"].get(split) == side and not self._unscorable(s)]
+
+    def without_ground_truth(self, split: str, side: str) -> int:
+        """How many samples of the split side :meth:`select` leaves out for having no ground truth."""
+        self.check_split(split, side)
+        return sum(self._unscorable(s) for s in self.samples if s["splits"].get(split) == side)
+
+    def _unscorable(self, sample: dict) -> bool:
+        # Generated samples exist only where a valid grasp does: only the imported kinds can lack one.
+        return sample["kind"] in IMPORTED_KINDS and not self.ground_truth(sample)
 
     def ground_truth(self, sample: dict) -> list[Grasp]:
         """The sample's ground truth: for the generated kinds the union of the valid grasps of its

@@ -32,6 +32,7 @@ class SourceGrasp:
     negative: bool = False
     corners: np.ndarray | None = None  # the source's corners in Cornell order, kept for exact export
     line: int | None = None  # 1-based line in the source file, or item index for JSON sources
+    place: str | None = None  # where it came from for error messages: "file:line", "file: item k, grasp j"
 
 
 @dataclass
@@ -77,6 +78,7 @@ class ImportReport:
     negative: int = 0
     skipped_nan_lines: int = 0
     skipped_nan_rectangles: int = 0
+    without_ground_truth: int = 0  # samples left out: their targets have no positive grasp
     with_depth: int = 0
     without_depth: int = 0
     notes: list[str] = field(default_factory=list)  # how the source was read (one line each)
@@ -101,6 +103,9 @@ class ImportReport:
         if self.skipped_nan_lines or self.skipped_nan_rectangles:
             lines.append(f"  skipped: {self.skipped_nan_lines} NaN lines, {self.skipped_nan_rectangles} "
                          "rectangles with a NaN corner (skipped whole)")
+        if self.without_ground_truth:
+            lines.append(f"  left out: {self.without_ground_truth} samples whose object has no positive grasp "
+                         "(the image is kept; with nothing to score against, a prediction could only fail)")
         lines.append(f"  depth: {self.with_depth} images with depth, {self.without_depth} without")
         for name, spec in self.splits.items():
             sides = ", ".join(f"{side} {n}" for side, n in spec["samples"].items())
@@ -215,8 +220,43 @@ def _annotation_line(index: int, scene: SourceScene, shape: tuple[int, int]) -> 
     return line, ids
 
 
+def _check_grasps(scene: SourceScene, shape: tuple[int, int]) -> None:
+    """Every grasp fits the image (positive size, centre on it), or a DataError naming its source line."""
+    from .parsing import grasp_problem
+
+    for obj in scene.objects:
+        for g in obj.grasps:
+            problem = grasp_problem(g.grasp, shape)
+            if problem:
+                place = g.place or f"{scene.files.get('grasps', scene.name)}: grasp {g.line}"
+                raise DataError(f"{place}: {problem}")
+
+
+def _has_ground_truth(scene: SourceScene, sample: SourceSample) -> bool:
+    """Whether a sample has a positive grasp to be scored against (as the reader derives it)."""
+    grasps = [g for o in scene.objects for g in o.grasps]
+    if sample.grasp_refs is not None:
+        return any(not grasps[r].negative for r in sample.grasp_refs)
+    return any(not g.negative for k in sample.objects for g in scene.objects[k].grasps)
+
+
+def _scorable_samples(src: Path, scene: SourceScene, report: ImportReport) -> list[SourceSample]:
+    """The scene's samples that have ground truth; the others are counted and warned about."""
+    kept = []
+    for sample in scene.samples:
+        if _has_ground_truth(scene, sample):
+            kept.append(sample)
+            continue
+        report.without_ground_truth += 1
+        what = f"sentence {sample.instruction!r}" if sample.instruction is not None else "its object"
+        report.warn(f"{src / scene.files.get('grasps', scene.name)}: no positive grasp for {what}; the image is kept "
+                    "but gets no sample (it could only count as a failure)")
+    return kept
+
+
 def _write_scene(root: Path, index: int, scene: SourceScene, report: ImportReport) -> tuple[dict, dict, list[int]]:
     files, shape = _scene_files(scene, report)
+    _check_grasps(scene, shape)
     meta = {"scene_id": fmt.scene_id(index), "source": {"name": scene.name, **scene.files},
             "image": {"width": shape[1], "height": shape[0]},
             "files": {name: fmt.sha256_bytes(data) for name, data in files.items()}}
@@ -262,12 +302,15 @@ def run_import(importer: Importer, src: str | os.PathLike, out: str | os.PathLik
             entry, line, ids = _write_scene(tmp, index, scene, report)
             entries.append(entry)
             lines.append(line)
-            pending += [(index, s, ids) for s in scene.samples]
+            pending += [(index, s, ids) for s in _scorable_samples(src, scene, report)]
             infos.append(SceneInfo(index, scene.name, scene.group))
             if progress:
                 progress(index + 1)
         if not entries:
             raise DataError(f"{src}: no {importer.name} images found (see docs/importing.md for the layout)")
+        if not pending:
+            raise DataError(f"{src}: none of the {len(entries)} images has a positive grasp; there is nothing to "
+                            "train or evaluate on")
         definitions, sides = importer.split_definitions(infos, seed, report)
         samples = [{"id": i, **_sample_row(index, s, ids, sides.get(index, {}))}
                    for i, (index, s, ids) in enumerate(pending)]

@@ -58,7 +58,8 @@ def read_rectangles(path: Path, negative: bool, report: ImportReport) -> list[So
             report.warn(f"{where(path, group[0][0])}: rectangle with {nan_lines} NaN line(s) skipped")
             continue
         corners = np.array([[x, y] for _, x, y in group])
-        out.append(SourceGrasp(grasp_from_corners(corners, where(path, group[0][0])), negative, corners, group[0][0]))
+        place = where(path, group[0][0])
+        out.append(SourceGrasp(grasp_from_corners(corners, place), negative, corners, group[0][0], place))
     return out
 
 

@@ -41,7 +41,8 @@ def read_grasps(path: Path) -> list[SourceGrasp]:
             x, y, theta_deg, w, h = parse_numbers(path, lineno, text, GRASP_FIELDS, sep=FIELD_SEPARATOR)
             if w < 0 or h < 0:
                 raise DataError(f"{path}:{lineno}: w and h must be >= 0, got {text!r}")
-            out.append(SourceGrasp(Grasp.from_jacquard(f"{x};{y};{theta_deg};{w};{h}"), line=lineno))
+            out.append(SourceGrasp(Grasp.from_jacquard(f"{x};{y};{theta_deg};{w};{h}"), line=lineno,
+                                   place=f"{path}:{lineno}"))
     return out
 
 

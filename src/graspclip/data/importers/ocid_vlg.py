@@ -147,9 +147,10 @@ class OcidVlgImporter(Importer):
             corners = _corners(path, k, j, rect)
             key = tuple(corners.ravel())
             if key not in obj.keys:
-                grasp = grasp_from_corners(corners, f"{path}: item {k}, grasp {j}")
+                place = f"{path}: item {k}, grasp {j}"
+                grasp = grasp_from_corners(corners, place)
                 obj.keys[key] = len(obj.grasps)
-                obj.grasps.append(SourceGrasp(grasp, corners=corners, line=k))
+                obj.grasps.append(SourceGrasp(grasp, corners=corners, line=k, place=place))
             refs.append(obj.keys[key])
         skey = (oid, item["question"])
         sample = scene.samples.get(skey)

@@ -123,3 +123,26 @@ def bbox_of_mask(mask: np.ndarray) -> tuple[float, float, float, float] | None:
     if len(xs) == 0:
         return None
     return float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)
+
+
+def grasp_problem(grasp: Grasp, shape: tuple[int, int]) -> str | None:
+    """Why a grasp cannot be ground truth on an image of ``shape`` (H, W), or None.
+
+    A rectangle must have an opening and a jaw (four identical corners have neither), its centre
+    must lie on the image (a source line of 99999;-5000 on a 1024-px image is a typo, not a
+    grasp), and neither side may be longer than the image's diagonal (a corner at 1e300).
+    """
+    h, w = shape
+    values = (grasp.x, grasp.y, grasp.theta, grasp.width, grasp.height)
+    if not all(math.isfinite(v) for v in values):
+        return "the rectangle is not finite"
+    if grasp.width <= 0 or grasp.height <= 0:
+        return (f"the rectangle has no area (opening {grasp.width:g} px, jaw {grasp.height:g} px): "
+                "its corners coincide or are collinear")
+    if not (0 <= grasp.x <= w and 0 <= grasp.y <= h):
+        return f"its centre ({grasp.x:g}, {grasp.y:g}) lies outside the {w}x{h} image"
+    diagonal = math.hypot(w, h)
+    if max(grasp.width, grasp.height) > diagonal:
+        return (f"it is {grasp.width:g} x {grasp.height:g} px, larger than the {w}x{h} image "
+                f"(diagonal {diagonal:.0f} px)")
+    return None
