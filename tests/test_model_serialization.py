@@ -43,3 +43,12 @@ def test_canonical_form_keeps_the_tensor_bytes():
     assert canonical_safetensors(fixed) == fixed  # idempotent
     (raw_len, _), (fixed_len, _) = header(raw), header(fixed)
     assert raw[8 + raw_len:] == fixed[8 + fixed_len:]  # only the header may move
+
+
+def test_a_model_saved_twice_gives_the_same_files(tmp_path):
+    from test_serve_support import tiny_model_copy
+
+    model = tiny_model_copy()
+    saved = [model.save_pretrained(tmp_path / str(i)) for i in range(8)]  # 2 metadata keys: 1 in 128 by luck
+    for name in ("model.safetensors", "config.json"):
+        assert len({(d / name).read_bytes() for d in saved}) == 1, name
