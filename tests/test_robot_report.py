@@ -53,7 +53,7 @@ def test_counts_are_cumulative_and_ordered_like_table_ii(tmp_path):
 
 
 def test_protocols_are_counted_side_by_side_never_mixed(tmp_path):
-    rescued = _outcome(True, True, True, rank=2, moved=True, grasps_tried=2)
+    rescued = _outcome(True, True, True, rank=2, searched=True, moved=True, grasps_tried=2)
     empty = _outcome(True, True, False, NOT_HELD, grasps_tried=1)
     results = [_result("n1", True, False, False, stack=rescued),  # strict plan failure the stack plans
                _result("n1", True, True, False, stack=empty, retry=_outcome(True, True, True)),  # 2nd try works
@@ -62,7 +62,7 @@ def test_protocols_are_counted_side_by_side_never_mixed(tmp_path):
     [row] = summarize(results)
     assert (row.strict.perc, row.strict.plan, row.strict.act) == (4, 2, 1)  # strict: the second try is not in it
     assert (row.stack.perc, row.stack.plan, row.stack.act) == (4, 3, 2)
-    assert row.stack_grasps_tried == pytest.approx((2 + 1 + 5 + 0) / 4) and row.stack_moved == 1
+    assert row.stack_grasps_tried == pytest.approx((2 + 1 + 5 + 0) / 4) and row.stack_searched == row.stack_moved == 1
     assert (row.second_tries, row.second_try_act, row.with_second_try) == (1, 1, 3)
     grouped = causes(results, "stack")
     assert grouped == {("plan", NOTHING_NEAR): {"n1": 1}, ("act", NOT_HELD): {"n1": 1}}

@@ -12,7 +12,8 @@ from test_robot_planner import HANDLE, HEIGHT, SIZE, _calib, _grasp, _scene
 from graspclip.grasp import Grasp, angle_difference
 from graspclip.metrics import IOU_THRESHOLD, grasp_success
 from graspclip.robot.outcomes import plan_cause
-from graspclip.robot.planner import FINGER_LIMIT, DepthScene, plan_grasp
+from graspclip.robot.gripper import SPEC
+from graspclip.robot.planner import FINGER_LIMIT, DepthScene, GripperFrame, approach_at, plan_grasp, pose_at_height
 from graspclip.robot.search import (APPROACH_CLEARANCE_M, OPENING_STEP_M, max_shift_fraction, neighbourhood, openings,
                                     plan_robot_stack, rectangle_ious, search_near)
 
@@ -60,7 +61,8 @@ def test_the_neighbourhood_is_what_the_metric_counts_as_the_same_grasp():
     assert max(along) == pytest.approx(max_shift_fraction() * 6 / 7 * g.width)  # shifts stay inside the limit
     # The vectorised IoU is Grasp.iou.
     sample = cands[:: max(1, len(cands) // 40)]
-    got = rectangle_ious(np.array([[c.grasp.x, c.grasp.y] for c in sample]), np.array([c.grasp.theta for c in sample]), g)
+    centres = np.array([[c.grasp.x, c.grasp.y] for c in sample])
+    got = rectangle_ious(centres, np.array([c.grasp.theta for c in sample]), g)
     assert got == pytest.approx([c.grasp.iou(g) for c in sample], abs=1e-9)
 
 
@@ -87,11 +89,26 @@ def test_a_finger_on_a_neighbour_moves_the_grasp_along_the_part_within_the_metri
     assert abs(plan.pose.position[1]) < 0.005  # still centred on the bar
     # The same through the robot-stack planner: the top grasp, moved.
     stack = plan_robot_stack([predicted], depth)
-    assert stack.ok and (stack.rank, stack.moved, stack.grasps_tried) == (1, True, 1)
+    assert stack.ok and (stack.rank, stack.searched, stack.moved, stack.grasps_tried) == (1, True, True, 1)
     assert stack.strict.reason == strict.reason
 
 
-def test_a_finger_on_the_part_itself_opens_wider_before_moving():
+def test_moving_within_the_metric_comes_before_opening_wider():
+    calib = _calib()
+    short = (-0.05, -0.005, 0.022, 0.032, 0.06)  # BLOCK cut short: a hand opened to the stroke clears it
+    depth = DepthScene(_scene([HANDLE, short]), calib)
+    predicted = _grasp(calib, np.array([0.0, 0.0, 0.01]), ACROSS, 0.03)
+    first = openings(0.03, SPEC.stroke)[0]
+    as_predicted = pose_at_height(predicted, 0.01, calib)
+    frame = GripperFrame(depth, as_predicted.position, as_predicted.yaw)
+    assert not approach_at(depth, frame, first, SPEC, calib).feasible(depth.table_z)
+    assert approach_at(depth, frame, SPEC.stroke, SPEC, calib).feasible(depth.table_z)  # the prediction, wide open
+    plan, moved, _ = search_near(predicted, depth)
+    assert plan is not None and moved != predicted and grasp_success(moved, [predicted])  # ... came second
+    assert plan.opening == pytest.approx(first, abs=1e-3) and _finger_footprints_clear(plan, short, calib)
+
+
+def test_a_finger_on_the_part_itself_opens_the_hand_wider():
     calib = _calib()
     wide = (-0.10, 0.10, -0.02, 0.02, 0.02)  # 40 mm across: a 12 mm (32 mm with the clearance) opening lands on it
     depth = DepthScene(_scene([wide]), calib)
@@ -100,7 +117,7 @@ def test_a_finger_on_the_part_itself_opens_wider_before_moving():
     assert not strict.ok and plan_cause(strict, _labels([wide]), calib, target=0) == \
         "a finger lands on the target itself"
     plan, moved, _ = search_near(predicted, depth)
-    assert plan is not None and moved == predicted  # the pose as predicted ...
+    assert plan is not None and moved == predicted  # the rectangle as predicted (no move clears the part) ...
     assert 0.04 < plan.opening < 0.04 + OPENING_STEP_M  # ... opened just past the part, the first width that clears it
     assert np.allclose(plan.pose.position[:2], [0.0, 0.0], atol=2e-3)
 
@@ -114,7 +131,7 @@ def test_no_approach_near_the_top_grasp_falls_back_to_the_next():
     on_bar = _grasp(calib, np.array([-0.14, 0.0, 0.01]), ACROSS, 0.03)
     assert search_near(on_slab, depth)[0] is None
     stack = plan_robot_stack([on_slab, on_bar], depth)
-    assert stack.ok and (stack.rank, stack.moved, stack.grasps_tried) == (2, False, 2) and stack.grasp == on_bar
+    assert stack.ok and (stack.rank, stack.searched, stack.grasps_tried) == (2, False, 2) and stack.grasp == on_bar
     assert stack.evaluated > 100  # the whole neighbourhood of the top grasp was searched first
     assert not stack.strict.ok  # the strict protocol's verdict on the top grasp is kept
     alone = plan_robot_stack([on_slab], depth)

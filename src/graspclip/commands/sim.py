@@ -130,11 +130,12 @@ def _status(r) -> str:
     def one(o) -> str:
         if o is None:
             return "-"
-        where = f" (grasp {o.rank}{', moved' if o.moved else ''})" if o.rank > 1 or o.moved else ""
+        where = (f" (grasp {o.rank}{', searched' if o.searched else ''}{', moved' if o.moved else ''})"
+                 if o.rank > 1 or o.searched else "")
         return f"ok{where}" if o.success else f"{o.failed_stage} failed: {o.reason}"
 
     text = f"strict {one(r.strict)}"
-    if r.stack is not None and (r.stack.success != r.strict.success or r.stack.rank > 1 or r.stack.moved):
+    if r.stack is not None and (r.stack.success != r.strict.success or r.stack.rank > 1 or r.stack.searched):
         text += f" | stack {one(r.stack)}"
     if r.retry is not None:
         text += f" | 2nd try {one(r.retry)}"
@@ -242,9 +243,11 @@ def run(args) -> int:
                 r = runner.run(args.seed + i, n, clutter, on_frame=recorder if record else None)
                 r.setting = name
                 if record:
-                    recorder.finish(f"{name} #{i}: {'success' if r.success else 'failed at ' + str(r.strict.failed_stage)}")
+                    outcome = "success" if r.success else f"failed at {r.strict.failed_stage}"
+                    recorder.finish(f"{name} #{i}: {outcome}")
                 results.append(r)
-                print(f"[{name} {i + 1}/{args.trials}] {r.instruction!r} -> {_status(r)} ({r.wall_s:.1f} s)", flush=True)
+                print(f"[{name} {i + 1}/{args.trials}] {r.instruction!r} -> {_status(r)} ({r.wall_s:.1f} s)",
+                      flush=True)
         if not args.no_media:
             media = _record_media(runner, results, settings, Path(args.out))
     finally:

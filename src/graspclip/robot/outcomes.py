@@ -38,6 +38,7 @@ class Outcome:
     cause: str = ""
     grasp: dict | None = None  # the rectangle judged and, where planned, executed (pixels)
     rank: int = 0  # which of the model's grasps it is (1 = the top one; 0 = none)
+    searched: bool = False  # planned by the neighbourhood search (robot stack), not as predicted
     moved: bool = False  # a rectangle moved within the metric's neighbourhood, not the model's own
     grasps_tried: int = 0
     evaluated: int = 0  # approaches the neighbourhood search checked

@@ -23,7 +23,8 @@ from .outcomes import STAGES, Outcome
 from .trial import SETTINGS, TrialResult
 
 CSV_COLUMNS = ("setting", "trials", "perc", "plan", "act", "success",
-               "stack_perc", "stack_plan", "stack_act", "stack_success", "stack_grasps_tried", "stack_moved",
+               "stack_perc", "stack_plan", "stack_act", "stack_success", "stack_grasps_tried", "stack_searched",
+               "stack_moved",
                "second_tries", "second_try_act", "with_second_try_success", "trial_s")
 PAPER_TABLE_II = {"n1": (19, 19, 19), "n2": (19, 18, 18), "n4-light": (18, 18, 17), "n4-heavy": (15, 14, 14)}  # of 20
 PAPER_TRIALS = 20
@@ -53,7 +54,8 @@ class SettingSummary:
     strict: Stages
     stack: Stages = field(default_factory=Stages)
     stack_grasps_tried: float = 0.0  # mean over the trials
-    stack_moved: int = 0  # trials whose stack plan is a moved rectangle
+    stack_searched: int = 0  # trials whose stack plan the neighbourhood search found
+    stack_moved: int = 0  # ... of which a moved rectangle (the others: the prediction, opened wider)
     second_tries: int = 0
     second_try_act: int = 0  # successes at the second try
     trial_s: float = 0.0  # mean wall time of a trial (every protocol)
@@ -86,7 +88,8 @@ def summarize(results: Iterable[TrialResult]) -> list[SettingSummary]:
         retries = [r.retry for r in rs if r.retry is not None]
         rows.append(SettingSummary(
             s, len(rs), Stages.of(r.strict for r in rs), Stages.of(stacks),
-            sum(o.grasps_tried for o in stacks) / len(rs), sum(o.plan and o.moved for o in stacks), len(retries),
+            sum(o.grasps_tried for o in stacks) / len(rs), sum(o.plan and o.searched for o in stacks),
+            sum(o.plan and o.moved for o in stacks), len(retries),
             sum(o.act for o in retries), sum(r.wall_s for r in rs) / len(rs)))
     return rows
 
@@ -138,10 +141,12 @@ def format_markdown(rows: Sequence[SettingSummary], predictor: str, seed: int, n
               "the rectangle keeps IoU > 0.25 with the predicted one, any opening up to the stroke; "
               "`graspclip.robot.search`). Perc judges the rectangle actually planned, so a success here is still "
               "a grasp on the part the task needs. Same trials, scenes and predictions as above.", "",
-              "| setting | Perc | Plan | Act | overall [95 % CI] | grasps tried (mean) | plans from a moved rectangle |",
+              "| setting | Perc | Plan | Act | overall [95 % CI] | grasps tried (mean) | plans the search found "
+              "(of which moved) |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(_stages_row(r.setting, r.stack, r.trials, f" {r.stack_grasps_tried:.2f} | {r.stack_moved} |"))
+        extra = f" {r.stack_grasps_tried:.2f} | {r.stack_searched} ({r.stack_moved}) |"
+        lines.append(_stages_row(r.setting, r.stack, r.trials, extra))
     lines += ["", "Stage ratios (the issue's targets: Plan / Perc and Act / Plan at least "
               f"{100 * RATIO_TARGET:.0f} %):", "",
               "| setting | strict Plan / Perc | strict Act / Plan | stack Plan / Perc | stack Act / Plan |",
@@ -191,7 +196,8 @@ def format_csv(rows: Sequence[SettingSummary]) -> str:
     for r in rows:
         w.writerow([r.setting, r.trials, r.strict.perc, r.strict.plan, r.strict.act, f"{r.success:.4f}",
                     r.stack.perc, r.stack.plan, r.stack.act, f"{r.stack_success:.4f}", f"{r.stack_grasps_tried:.3f}",
-                    r.stack_moved, r.second_tries, r.second_try_act, f"{r.with_second_try / r.trials:.4f}",
+                    r.stack_searched, r.stack_moved, r.second_tries, r.second_try_act,
+                    f"{r.with_second_try / r.trials:.4f}",
                     f"{r.trial_s:.2f}"])
     return buf.getvalue()
 

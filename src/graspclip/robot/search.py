@@ -11,9 +11,11 @@ as the same grasp:
 * any opening up to the stroke: the force-limited close stops on the part, so the opening only
   decides where the fingers come down, not what they hold.
 
-Closest means the highest IoU with the predicted rectangle (a turn and a shift both lower it);
-at each pose the openings go in the strict planner's order, then wider in OPENING_STEP_M steps.
-If no such approach exists, the next of the model's top-k grasps is searched in the same way.
+Closest means, first, the opening nearest the strict planner's (its own two, then wider in
+OPENING_STEP_M steps: a wider hand sweeps further and takes more of the scene between its jaws),
+then, among the poses feasible at that opening, the highest IoU with the predicted rectangle (a
+turn and a shift both lower it). If no such approach exists, the next of the model's top-k
+grasps is searched in the same way.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ class SearchResult:
     plan: GraspPlan | None
     grasp: Grasp | None  # the rectangle planned: the prediction itself or a moved one
     rank: int  # 1-based index of the model grasp it came from (0: none planned)
+    searched: bool  # found by the neighbourhood search, not by the strict planner on a model grasp
     moved: bool  # the rectangle planned is a moved one, not the model grasp itself
     evaluated: int  # approaches checked (pose x opening), over every grasp tried
     grasps_tried: int
@@ -145,20 +148,27 @@ def search_near(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
     local = near.around(seen.position, math.hypot(*bounds) + spread)  # every footprint any candidate reads
     widths = openings(seen.width, spec.stroke)
     evaluated = 0
+    best = None  # (opening index, candidate, approach): the candidates come best IoU first
     for cand, xy, yaw in zip(candidates, centre_xy, yaws):
         if not (0 <= cand.grasp.x < calib.width and 0 <= cand.grasp.y < calib.height):
             continue  # moved off the image
         frame = GripperFrame(local, xy, float(yaw), bounds)
-        for opening in widths:
+        for k, opening in enumerate(widths[:len(widths) if best is None else best[0]]):
             evaluated += 1
             found = approach_at(local, frame, opening, spec, calib)
             if found.feasible(local.table_z):
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", StrokeWarning)
-                    pose = pose_at_height(cand.grasp, height, calib)
-                plan = build_plan(pose, found, opening, seen.requested_width, spec, local.table_z, lift_height)
-                return plan, cand.grasp, evaluated
-    return None, None, evaluated
+                best = (k, cand, found)
+                break
+        if best is not None and best[0] == 0:
+            break  # nothing can beat the first opening at the highest IoU
+    if best is None:
+        return None, None, evaluated
+    k, cand, found = best
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StrokeWarning)
+        pose = pose_at_height(cand.grasp, height, calib)
+    return build_plan(pose, found, widths[k], seen.requested_width, spec, local.table_z, lift_height), cand.grasp, \
+        evaluated
 
 
 def plan_robot_stack(grasps: list[Grasp], scene: DepthScene, spec: GripperSpec = SPEC,
@@ -170,9 +180,9 @@ def plan_robot_stack(grasps: list[Grasp], scene: DepthScene, spec: GripperSpec =
     for rank, grasp in enumerate(grasps, start=1):
         own = strict if rank == 1 else plan_grasp(grasp, scene, spec, lift_height)
         if own.ok:
-            return SearchResult(own.plan, grasp, rank, False, evaluated, rank, strict)
+            return SearchResult(own.plan, grasp, rank, False, False, evaluated, rank, strict)
         plan, moved, n = search_near(grasp, scene, spec, lift_height)
         evaluated += n
         if plan is not None:
-            return SearchResult(plan, moved, rank, True, evaluated, rank, strict)
-    return SearchResult(None, None, 0, False, evaluated, len(grasps), strict)
+            return SearchResult(plan, moved, rank, True, moved != grasp, evaluated, rank, strict)
+    return SearchResult(None, None, 0, False, False, evaluated, len(grasps), strict)

@@ -251,10 +251,11 @@ class TrialRunner:
                 return out
             return out.fail("plan", f"{search.strict.reason}; and no feasible approach within the metric's "
                                     f"neighbourhood of any of the top {len(grasps)}", NOTHING_NEAR)
-        out.grasp, out.rank, out.moved = search.grasp.to_dict(), search.rank, search.moved
-        if strict is not None and strict.plan and search.rank == 1 and not search.moved:
+        out.grasp, out.rank = search.grasp.to_dict(), search.rank
+        out.searched, out.moved = search.searched, search.moved
+        if strict is not None and strict.plan and search.rank == 1 and not search.searched:
             return replace(strict, grasps_tried=out.grasps_tried, evaluated=out.evaluated)
-        look.show(search.grasp, f"{label}: grasp {search.rank}{', moved' if search.moved else ''}")
+        look.show(search.grasp, f"{label}: grasp {search.rank}{', searched' if search.searched else ''}")
         check = self._perceive(look, search.grasp, out)
         if check is None:
             return out
