@@ -2,6 +2,12 @@
 
     .venv/bin/python benchmarks/bench_train.py --scenes 24 --steps 20 --batch-size 4 --threads 1
     .venv/bin/python benchmarks/bench_train.py --data DIR --eval-model RUN/best   # success per split
+    .venv/bin/python benchmarks/bench_train.py --data DIR --compare-step --steps 30 --batch-size 8 --threads 1
+
+``--compare-step``: one cached-feature training step (data loading and target encoding, forward,
+loss, backward, Adam) the old way (dense 120-bin angle targets and the full angle map) beside the
+new way (sparse angle targets, angle head at grasp pixels only), alternating on the same batches
+with the same weights, and checks that both give the same loss and gradients.
 
 Throughput: runs of the real training loop (``graspclip.train.Trainer``) over the same steps of
 the same data, cpu preset, ``--encoder`` (default offline), no validation and no checkpoints:
@@ -127,6 +133,57 @@ def throughput(args, workdir: Path, data: Path | None) -> list[tuple[str, float,
             for name, (rates, walls, runs) in samples.items()]
 
 
+def compare_step(args, data: Path, workdir: Path) -> None:
+    """Old (dense) beside new (sparse) training steps on the same batches; see the module docstring."""
+    import copy
+
+    import torch
+
+    from graspclip.data.dataset import GraspDataset, collate_grasp_batch
+    from graspclip.models import GraspCLIP
+    from graspclip.train.cache import FeatureCache
+
+    model = GraspCLIP.from_pretrained(args.model) if args.model else GraspCLIP()
+    model.train()
+    cache = FeatureCache(model, workdir / "cache")
+    size, msize = model.config.input_size, model.config.map_size
+    datasets = {mode: GraspDataset(data, "scene", "train", image_size=size, map_size=msize, codec=model.codec,
+                                   fit="letterbox", sparse_angle=(mode == "new")) for mode in ("old", "new")}
+    order = torch.randperm(len(datasets["old"]), generator=torch.Generator().manual_seed(0)).tolist()
+    batches = [order[i * args.batch_size:(i + 1) * args.batch_size] for i in range(args.steps)]
+    nets = {mode: copy.deepcopy(model) for mode in ("old", "new")}
+    opts = {mode: torch.optim.Adam([p for p in nets[mode].trainable_parameters()], lr=1e-4) for mode in nets}
+    for idx in batches[:2]:  # fill the feature cache (cold cost is not the step's)
+        b = collate_grasp_batch([datasets["old"][i] for i in idx])
+        cache.visual(b["image"]), cache.text(b["instruction"])
+    times = {"old": [], "new": []}
+    worst = 0.0
+    for k, idx in enumerate(batches):
+        grads = {}
+        for mode in (("old", "new") if k % 2 == 0 else ("new", "old")):
+            net, opt = nets[mode], opts[mode]
+            t0 = time.perf_counter()
+            batch = collate_grasp_batch([datasets[mode][i] for i in idx])
+            visual, text = cache.visual(batch["image"]), cache.text(batch["instruction"])
+            targets = batch["maps"]
+            pixels = targets["quality"][:, 0] > 0 if mode == "new" else None
+            total, _ = net.loss(net.forward_features(visual, text, pixels), targets)
+            opt.zero_grad(set_to_none=True)
+            total.backward()
+            grads[mode] = (float(total), torch.cat([p.grad.flatten() for p in net.trainable_parameters()
+                                                    if p.grad is not None]))
+            opt.step()
+            times[mode].append(time.perf_counter() - t0)
+        (lo, go), (ln, gn) = grads["old"], grads["new"]
+        worst = max(worst, abs(lo - ln) / max(abs(lo), 1e-12), float((go - gn).abs().max() / go.abs().max().clamp(min=1e-12)))
+    old, new = statistics.median(times["old"][1:]), statistics.median(times["new"][1:])
+    print(f"\n| step (batch {args.batch_size}, cached features) | median s | samples/s |\n|---|---|---|")
+    print(f"| old: dense angle targets, full angle map | {old:.3f} | {args.batch_size / old:.1f} |")
+    print(f"| new: sparse targets, angle head at grasp pixels | {new:.3f} | {args.batch_size / new:.1f} |")
+    print(f"speed-up {old / new:.2f}x over {len(batches)} alternating steps; largest relative difference of loss "
+          f"or gradient between the two (weights kept in step): {worst:.2e}")
+
+
 def success_per_split(args, data: Path) -> None:
     from graspclip.data.splits import SPLITS
     from graspclip.evaluate import evaluate
@@ -152,6 +209,8 @@ def main() -> None:
     p.add_argument("--encoder", default="offline")
     p.add_argument("--eval-model", help="evaluate this saved model on every split instead of timing training")
     p.add_argument("--cache", help="feature cache for --eval-model")
+    p.add_argument("--compare-step", action="store_true", help="old beside new training step (module docstring)")
+    p.add_argument("--model", help="with --compare-step: a saved model to start from (default: a fresh cpu preset)")
     args = p.parse_args()
     if args.threads:
         import torch
@@ -160,6 +219,11 @@ def main() -> None:
     print(f"machine: {machine_info()}")
     with tempfile.TemporaryDirectory(prefix="bench-train-") as tmp:
         data, what = dataset_dir(args, Path(tmp))
+        if args.compare_step:
+            if data is None:
+                sys.exit("--compare-step needs a dataset (--data, or scene generation)")
+            compare_step(args, data, Path(tmp))
+            return
         if args.eval_model:
             if data is None:
                 sys.exit("--eval-model needs a dataset (--data, or scene generation)")

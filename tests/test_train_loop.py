@@ -143,3 +143,22 @@ def test_data_loader_workers_do_not_change_the_weights(tmp_path):
     a = run_dir_tensors(tmp_path / "inline" / "final" / "model.safetensors")
     b = run_dir_tensors(tmp_path / "workers" / "final" / "model.safetensors")
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_moved_run_resumes_but_changed_data_does_not(tmp_path):
+    # A run committed to a repository resumes from a fresh clone, where every absolute path differs;
+    # a dataset regenerated under the same path is another experiment.
+    first, moved = tmp_path / "here" / "data", tmp_path / "there" / "data"
+    for d in (first, moved):
+        d.mkdir(parents=True)
+        (d / "manifest.json").write_text('{"scenes": "the same dataset"}')
+    run(tmp_path, "run", steps=2, data=str(first))
+    with pytest.raises(GraspclipError, match="data: run has"):
+        (moved / "manifest.json").write_text('{"scenes": "another dataset"}')
+        run(tmp_path, "run", steps=4, data=str(moved))
+    (moved / "manifest.json").write_text('{"scenes": "the same dataset"}')
+    resumed, _ = run(tmp_path, "run", steps=4, data=str(moved))
+    assert resumed.resumed_from == 2 and resumed.step == 4
+    (moved / "manifest.json").write_text('{"scenes": "regenerated"}')
+    with pytest.raises(GraspclipError, match="content hash changed"):
+        run(tmp_path, "run", steps=6, data=str(moved))

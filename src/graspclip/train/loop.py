@@ -41,6 +41,7 @@ from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import evaluate
 from ..models.runtime import flushed_denormals
+from . import inputs
 from .build import build_model, open_dataset, save_model, sparse_heads, trainable_parameters, validation_side
 from .cache import FeatureCache
 from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
@@ -202,7 +203,10 @@ class Trainer:
         cfg = self.config
         path = run_dir / CONFIG_FILE
         if path.is_file():
-            problems = cfg.resume_mismatches(TrainConfig.load(path))
+            saved = TrainConfig.load(path)
+            moved = inputs.moved_fields(run_dir, cfg, saved)  # same data / init under another path
+            problems = [p for p in cfg.resume_mismatches(saved) if p.split(":")[0] not in moved]
+            problems += inputs.changed_fields(run_dir, cfg)
             if problems:
                 raise GraspclipError(f"{run_dir} holds a run with a different config, so it cannot be resumed "
                                      f"({'; '.join(problems)}); use a new --out or the run's own options")
@@ -213,6 +217,7 @@ class Trainer:
         if info.is_main:
             run_dir.mkdir(parents=True, exist_ok=True)
             write_json_atomic(path, cfg.to_dict())
+            inputs.write(run_dir, cfg)
         barrier(info)
 
     @staticmethod
