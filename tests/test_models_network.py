@@ -327,3 +327,15 @@ def test_target_head_is_trained_only_when_asked():
     total, parts = plain.loss(out, targets)
     assert "target" in parts and torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"]
                                                 + 2.0 * parts["target"])
+
+
+def test_decoding_preset_refreshes_only_decode_fields():
+    from graspclip.maps import DECODE_FIELDS
+    from graspclip.models import ModelConfig
+
+    old_codec = dict(PRESETS["cpu"]["codec"], jaw_height=14.0, angle_sigma=0.0, max_width=99.0)
+    model = GraspCLIP(ModelConfig.from_preset("cpu", encoder="random", codec=old_codec))
+    model.set_training_options(decoding="preset")
+    assert model.codec.max_width == 99.0  # what the maps were trained with stays
+    assert all(getattr(model.codec, k) == PRESETS["cpu"]["codec"][k] for k in DECODE_FIELDS)
+    assert model.config.codec["jaw_height"] == model.codec.jaw_height

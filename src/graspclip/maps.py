@@ -35,6 +35,10 @@ PEAK_BLOB_FRACTION = 0.5  # a peak's position is the centroid of its pixels abov
 ANGLE_SIGMA_BINS = 8.0  # circular smoothing of a peak's angle probabilities before the argmax (0: plain argmax)
 
 
+# Fields that only decoding reads (never the training targets): a trained model may change them.
+DECODE_FIELDS = ("jaw_height", "quality_sigma", "width_sigma", "peak_min_distance", "angle_sigma")
+
+
 @dataclass(frozen=True)
 class GraspMapCodec:
     num_bins: int = NUM_ANGLE_BINS

@@ -75,10 +75,19 @@ class GraspCLIP(nn.Module):
 
     def set_training_options(self, **options) -> "GraspCLIP":
         """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
-        model); a target_weight > 0 on a model without the target head adds a fresh one."""
+        model); a target_weight > 0 on a model without the target head adds a fresh one.
+        ``decoding="preset"`` resets the codec's decode-only fields (maps.DECODE_FIELDS) to the
+        preset's current values: they are not learned, so an older model may take newer ones."""
         from dataclasses import replace
 
+        from ..maps import DECODE_FIELDS
+        from .config import PRESETS
+
+        if options.pop("decoding", None) == "preset":  # decode as the preset does today (chosen on validation)
+            preset = PRESETS[self.config.preset]["codec"]
+            options["codec"] = {**self.config.codec, **{k: preset[k] for k in DECODE_FIELDS}}
         self.config = replace(self.config, **options)  # validated again by __post_init__
+        self.codec = self.config.codec_obj
         if self.config.target_weight > 0 and self.decoder.target is None:
             self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
         kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)

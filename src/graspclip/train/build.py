@@ -44,7 +44,8 @@ def build_model(cfg: TrainConfig) -> nn.Module:
             model.set_training_options(**cfg.model_options)
         return model
     preset = asked.pop("preset", DEFAULT_PRESET)
-    return GraspCLIP(ModelConfig.from_preset(preset, **asked, **(cfg.model_options or {})))
+    options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's
+    return GraspCLIP(ModelConfig.from_preset(preset, **asked, **options))
 
 
 def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:

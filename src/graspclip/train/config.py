@@ -39,7 +39,8 @@ DEVICES = ("auto", "cpu", "cuda")
 LR_SCHEDULES = ("constant", "cosine")  # cosine: linear warm-up over warmup_steps, then cosine decay to 0
 # ModelConfig fields a run may set through model_options, also on an --init model (they change
 # the loss, or add the auxiliary head, but not the trained network's shape).
-MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight")
+MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight", "decoding")
+DECODING_CHOICES = ("preset",)  # model_options decoding: reset decode-only codec fields to the preset's
 
 DEFAULT_MIX_SPLIT = "scene"  # a generated dataset's split whose train side is mixed in
 
@@ -131,6 +132,10 @@ class TrainConfig:
         if unknown:
             fail(f"model_options {unknown} cannot be set by a run; choose from {', '.join(MODEL_OPTIONS)}")
         for name, value in (self.model_options or {}).items():
+            if name == "decoding":
+                if value not in DECODING_CHOICES:
+                    fail(f"model option decoding must be one of {', '.join(DECODING_CHOICES)}, got {value!r}")
+                continue
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
                 fail(f"model option {name} must be a number >= 0, got {value!r}")
         if self.templates not in TEMPLATE_SETS:
