@@ -158,3 +158,28 @@ def test_verify_finds_grasps_that_do_not_fit_their_image(legacy, capsys):
     assert "02/pcd0200cpos.txt:1): the rectangle has no area" in err
     assert "lies outside the 640x480 image" in err
     assert err.strip().splitlines()[-1].endswith("2 grasp(s) that do not fit their image")
+
+
+def test_evaluation_counts_the_samples_it_left_out(legacy):
+    from types import SimpleNamespace
+
+    from torch import nn
+
+    from graspclip.evaluate import evaluate
+
+    class NoGrasps(nn.Module):  # evaluation only needs the input size and ranked grasps
+        config = SimpleNamespace(input_size=64)
+
+        def predict_samples(self, batch, top_k, features=None):
+            return [[] for _ in batch["instruction"]]
+
+    def no_positives(ds):
+        for rec in ds.annotations[1]["grasps"]:
+            rec["negative"] = True
+
+    edit_dataset(legacy, no_positives)
+    sample = next(s for s in DatasetReader(legacy).samples if s["scene"] == 1)
+    split, side = "image_wise", sample["splits"]["image_wise"]
+    report = evaluate(NoGrasps(), str(legacy), split, side=side)
+    assert report.left_out == 1 and report.to_dict()["left_out_without_ground_truth"] == 1
+    assert "1 samples without ground truth left out" in report.format()

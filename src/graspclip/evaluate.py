@@ -70,6 +70,7 @@ class EvalReport:
     pixel_frame: str | None = None  # "original" (through the letterbox) or "input" (no transform known)
     failures: FailureModes | None = None  # where the top-1 grasps land (graspclip.failures)
     failures_by: dict[str, dict[str, FailureModes]] | None = None  # "task" / "category" -> value -> modes
+    left_out: int = 0  # samples of the side without any ground truth (imported data): not scored
 
     def to_dict(self) -> dict:
         def rate(r: SuccessRate) -> dict:
@@ -80,7 +81,8 @@ class EvalReport:
                     "ci_high": num(r.ci_high)}
 
         out = {"split": self.split, "side": self.side, "templates": self.templates, "top_k": self.top_k,
-               "n": self.n, "success": rate(self.success), f"j_at_{self.top_k}": rate(self.j_at_k),
+               "n": self.n, "left_out_without_ground_truth": self.left_out, "success": rate(self.success),
+               f"j_at_{self.top_k}": rate(self.j_at_k),
                "breakdown": {k: {v: rate(r) for v, r in group.items()} for k, group in self.breakdown.items()}}
         if self.failures is not None:
             out["failure_modes"] = self.failures.to_dict()
@@ -97,6 +99,8 @@ class EvalReport:
 
     def format(self) -> str:
         lines = [f"split {self.split}, {self.side} side, {self.templates} templates: {self.n} samples"]
+        if self.left_out:
+            lines.append(f"  {self.left_out} samples without ground truth left out (nothing to score them against)")
         if self.side == "train":
             lines.append("NOTE: these are TRAINING samples (--side train); this is not a generalisation result")
         elif self.side == "val":
@@ -281,8 +285,10 @@ def evaluate(model: nn.Module, data, split: str = "scene", side: str = "test", t
     failures = FailureModes.collect(modes, distances)
     failures_by = {name: {v: FailureModes.collect([modes[j] for j in idx], [distances[j] for j in idx])
                           for v, idx in g.items()} for name, g in mode_groups.items() if g}
+    reader = getattr(dataset, "reader", None)
+    left_out = reader.without_ground_truth(split, side) if hasattr(reader, "without_ground_truth") else 0
     return EvalReport(split, side, templates, top_k, len(top1), success_rate(top1), success_rate(any_k), breakdown,
-                      pixel, frame if pixel_iou else None, failures, failures_by)
+                      pixel, frame if pixel_iou else None, failures, failures_by, left_out)
 
 
 def _ontology(dataset):

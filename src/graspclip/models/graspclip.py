@@ -31,7 +31,7 @@ from .features import TextFeatures, VisualFeatures
 from .fusion import TaskOrientedFusion
 from .instructions import validate_instructions
 from .preprocess import LetterboxTransform, letterbox, to_rgb_uint8
-from .serialization import save_safetensors_atomic, write_text_atomic
+from .serialization import check_saved_model, save_safetensors_atomic, write_text_atomic
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
@@ -254,7 +254,7 @@ class GraspCLIP(nn.Module):
             if not (directory / CONFIG_NAME).is_file():
                 raise GraspclipError(f"no shipped model is installed (nothing in {directory}); "
                                      "pass the directory of a trained model to from_pretrained")
-        directory = Path(directory)
+        directory = check_saved_model(directory)  # names a bad config.json or weights file, quickly
         for name in (CONFIG_NAME, WEIGHTS_NAME):
             if not (directory / name).is_file():
                 raise GraspclipError(f"{directory} is not a saved GraspCLIP model: {name} is missing")

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import GraspclipError
 from ..grasp import Grasp
 
-MAX_IMAGE_SIDE = 8192  # larger sides are almost surely a mistake (a panorama, a raw sensor dump)
+from ..images import MAX_IMAGE_SIDE  # one limit for the CLI, the service and the model
 PAD_VALUE = 128  # neutral grey: about zero after either encoder's normalisation
 UINT16_TO_UINT8 = 257.0  # 65535 / 255
 OPAQUE = 255
