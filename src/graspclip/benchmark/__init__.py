@@ -5,14 +5,17 @@
 
 trains every method's network on every split (through graspclip.train), evaluates each with
 graspclip.evaluate on the split's test side (training and held-out templates), and writes
-results/perception.{md,csv}, perception_heldout.csv, perception.png and qualitative.png. It resumes:
-see :mod:`.runner`. ``graspclip benchmark`` is its command; docs/benchmark.md explains the budget.
+results/perception.{md,csv}, perception_heldout.csv, perception.png and qualitative.png. Each finished
+(method, split) leaves a committed record (:mod:`.records`), so the matrix resumes across sittings and
+machines, and the report is rebuilt from the records alone (``report_from_records``): see :mod:`.runner`.
+``graspclip benchmark`` is its command; docs/benchmark.md explains the budget.
 """
 
 import importlib
 
 _EXPORTS = {"Benchmark": "runner", "run_benchmark": "runner", "BenchmarkConfig": "config",
-            "quick_config": "quick", "DEFAULT_STEPS": "defaults", "DEFAULT_EVAL_LIMIT": "defaults"}
+            "quick_config": "quick", "report_from_records": "report", "DEFAULT_STEPS": "defaults",
+            "DEFAULT_EVAL_LIMIT": "defaults"}
 __all__ = sorted(_EXPORTS)
 
 

@@ -18,6 +18,11 @@ if tuple(METHODS) != METHOD_NAMES:  # the command line's list (defaults.py) must
     raise RuntimeError(f"graspclip.benchmark.defaults.METHOD_NAMES {METHOD_NAMES} differs from the registry's "
                        f"{tuple(METHODS)}")
 
+# Which options key what (with the dataset's manifest hash; graspclip.benchmark.records).
+RUN_SETTINGS = ("batch_size", "lr", "preset", "encoder", "encoder_options", "model_overrides", "seed")
+HEAD_SETTINGS = (*RUN_SETTINGS, "crop_size")
+RESULT_SETTINGS = ("steps", *HEAD_SETTINGS, "eval_limit")
+
 
 @dataclass
 class BenchmarkConfig:
@@ -47,11 +52,12 @@ class BenchmarkConfig:
         self.splits = tuple(dict.fromkeys(split_name(s) for s in self.splits))
         self.templates = tuple(self.templates)
 
-    def validate(self) -> "BenchmarkConfig":
+    def validate(self, need_data: bool = True) -> "BenchmarkConfig":
+        """Check the options; ``need_data=False`` for a report from the records alone (no dataset here)."""
         def fail(msg: str):
             raise GraspclipError(f"invalid benchmark options: {msg}")
 
-        if not self.data:
+        if need_data and not self.data:
             fail("no dataset given (--data DIR, or --quick)")
         if not self.out:
             fail("no output directory given (--out DIR)")
@@ -72,12 +78,21 @@ class BenchmarkConfig:
             fail(f"templates must be some of {', '.join(TEMPLATE_SETS)}, got {list(self.templates)}")
         return self
 
+    def _settings(self, names: tuple[str, ...]) -> dict:
+        d = asdict(self)
+        return json.loads(json.dumps({k: d[k] for k in names}))  # as stored (tuples become lists): they compare equal
+
     def result_settings(self) -> dict:
         """The options an evaluation's numbers depend on: a stored result is reused only if they match."""
-        d = asdict(self)
-        settings = {k: d[k] for k in ("steps", "batch_size", "lr", "eval_limit", "preset", "encoder",
-                                      "encoder_options", "model_overrides", "crop_size", "seed")}
-        return json.loads(json.dumps(settings))  # as stored (tuples become lists), so the two compare equal
+        return self._settings(RESULT_SETTINGS)
+
+    def run_settings(self) -> dict:
+        """The options a training run's weights depend on; not the steps: a run is trained on to more."""
+        return self._settings(RUN_SETTINGS)
+
+    def head_settings(self) -> dict:
+        """The options the image-text head depends on (a run's, which fix the encoder and input size, and its crops)."""
+        return self._settings(HEAD_SETTINGS)
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}

@@ -1,11 +1,15 @@
-"""Where the benchmark keeps everything under OUT/, and reading a stored evaluation.
+"""Where the benchmark keeps everything under OUT/, and reading a stored JSON file.
 
-    OUT/runs/<network>/<split>/         one training run each (graspclip.train's layout; final/ is the model)
-    OUT/runs/similarity/<split>/        the contrastive image-text head (offline / random encoders)
-    OUT/evals/<method>__<split>__<templates>.json   one finished evaluation each
+    OUT/records/<method>__<split>__<key>.json   one finished (method, split) cell each: committed, and
+                                        all that the report and a later invocation need (graspclip.benchmark.records)
+    OUT/runs/<network>/<split>/<key>/   one training run each (graspclip.train's layout; final/ is the model)
+    OUT/runs/similarity/<split>/<key>/  the contrastive image-text head (offline / random encoders)
     OUT/perception.md, perception.csv, perception_heldout.csv, perception.png, qualitative.png
     OUT/provenance.json                 every invocation's command, the git commit, the dataset's hash
     OUT/quick-data/                     the tiny dataset of --quick
+
+Each <key> is a hash of the settings its content depends on and the dataset's manifest sha256, so a
+regenerated dataset or other settings never reuse a run, a head or a record.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from pathlib import Path
 from .defaults import SPLIT_LABELS
 
 SIMILARITY_RUN = "similarity"
+RECORDS_DIR = "records"
 FINAL_DIR = "final"  # graspclip.train's model after the last step
 TRAINING_INFO = "training.json"  # beside a saved model: its step
 
@@ -26,17 +31,18 @@ TRAINING_INFO = "training.json"  # beside a saved model: its step
 class Layout:
     out: Path
 
-    def run_dir(self, network: str, split: str) -> Path:
-        return self.out / "runs" / network / SPLIT_LABELS[split]
+    def run_dir(self, network: str, split: str, key: str) -> Path:
+        return self.out / "runs" / network / SPLIT_LABELS[split] / key
 
-    def model_dir(self, network: str, split: str) -> Path:
-        return self.run_dir(network, split) / FINAL_DIR
+    def model_dir(self, network: str, split: str, key: str) -> Path:
+        return self.run_dir(network, split, key) / FINAL_DIR
 
-    def head_dir(self, split: str) -> Path:
-        return self.out / "runs" / SIMILARITY_RUN / SPLIT_LABELS[split]
+    def head_dir(self, split: str, key: str) -> Path:
+        return self.out / "runs" / SIMILARITY_RUN / SPLIT_LABELS[split] / key
 
-    def eval_path(self, method: str, split: str, templates: str) -> Path:
-        return self.out / "evals" / f"{method}__{SPLIT_LABELS[split]}__{templates}.json"
+    @property
+    def records(self) -> Path:
+        return self.out / RECORDS_DIR
 
     @property
     def quick_data(self) -> Path:

@@ -12,6 +12,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..data.format import MANIFEST, write_json_atomic
+from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED
 from .layout import Layout, read_json
 
@@ -38,7 +39,11 @@ def git_commit(where: Path | None = None) -> str:
 
 
 def manifest_sha256(data: str | Path) -> str:
-    return hashlib.sha256((Path(data) / MANIFEST).read_bytes()).hexdigest()
+    """The dataset's fingerprint: its manifest lists the sha256 of every file."""
+    try:
+        return hashlib.sha256((Path(data) / MANIFEST).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise GraspclipError(f"{data}: no readable dataset manifest ({MANIFEST}): {exc.strerror or exc}") from exc
 
 
 def equivalent_command(config) -> str:

@@ -15,11 +15,9 @@ from ..metrics import grasp_success
 from .chart import load_font
 from ..data.format import write_json_atomic
 from .layout import read_json, save_png
-from .provenance import manifest_sha256
-from .report import QUALITATIVE_FILE
+from .report import DRAWN_FROM_FILE, QUALITATIVE_FILE
 
-# What the page was drawn from, beside it: a page from other data or settings is redrawn, not kept.
-DRAWN_FROM_FILE = "qualitative.json"
+DRAWN_NETWORKS = ("graspclip", "tag")  # OG+TAG predicts with the tag network
 
 SCALE = 1.5  # panels drawn at 1.5 x the model's input size, so thin grasps stay visible
 PAIRS_PER_ROW = 2
@@ -80,7 +78,8 @@ def draw_page(batch: dict, ours: list[list[Grasp]], theirs: list[list[Grasp]], b
 
 def write_qualitative(bench) -> Path | None:
     """OUT/qualitative.png on the scene split (else the first split); kept if it was drawn from the same
-    dataset and settings (OUT/qualitative.json says which), redrawn otherwise."""
+    dataset and settings (OUT/qualitative.json says which), redrawn otherwise, but only from runs that
+    are here: a matrix finished from records alone trains nothing for a picture (the old page stays)."""
     from ..data.dataset import collate_grasp_batch
     from ..evaluate import evenly_spaced, predict_grasps
 
@@ -89,13 +88,18 @@ def write_qualitative(bench) -> Path | None:
     if cfg.qualitative == 0 or not {"graspclip", "og+tag"} <= set(cfg.methods):
         return None
     split = "scene" if "scene" in cfg.splits else cfg.splits[0]
-    drawn_from = {"manifest_sha256": manifest_sha256(cfg.data), "split": split, "samples": cfg.qualitative,
+    drawn_from = {"manifest_sha256": bench.manifest, "split": split, "samples": cfg.qualitative,
                   "settings": cfg.result_settings()}
     sidecar = bench.layout.report(DRAWN_FROM_FILE)
     if path.is_file() and read_json(sidecar) == drawn_from:
         return path
+    missing = [n for n in DRAWN_NETWORKS if not bench.finished(n, split)]
+    if missing:
+        bench.log(f"{path.name} not redrawn: no finished {' or '.join(missing)} run for the {split} split here"
+                  + (f" ({path.name} is from other data or settings)" if path.is_file() else ""))
+        return None
     method = get_method("og+tag")
-    graspclip, tag = bench.network("graspclip", split), bench.network("tag", split)
+    graspclip, tag = (bench.network(n, split) for n in DRAWN_NETWORKS)
     og = bench.predictor(method, tag, split)
     data = bench.test_dataset(method, tag, split, "train")
     batch = collate_grasp_batch([data[i] for i in evenly_spaced(len(data), cfg.qualitative)])

@@ -1,6 +1,8 @@
-"""The benchmark's report from the stored evaluations: CSV, Markdown (ours beside the paper's), chart.
+"""The benchmark's report from the records alone (graspclip.benchmark.records): CSV, Markdown (ours
+beside the paper's), chart. No run directory or dataset is read, so a fresh clone can rebuild it.
 
     OUT/perception.csv          instructions from training templates   columns CSV_COLUMNS, values in %
+                                (the failure-mode columns: share of the samples in each graspclip.failures mode)
     OUT/perception_heldout.csv  the same methods and splits, held-out templates
     OUT/perception.md           Tables I and III, the held-out result, notes, how to reproduce
     OUT/perception.png          bar chart (ours with 95 % intervals, the paper's as markers)
@@ -15,18 +17,26 @@ from pathlib import Path
 
 from ..baselines.registry import METHODS
 from ..baselines.tag import TAG_CANDIDATES
+from ..errors import GraspclipError
+from ..failures import MODES
 from ..fileio import write_text_atomic
 from .config import BenchmarkConfig
 from .defaults import SPLIT_LABELS
 from .layout import Layout, read_json, save_png
 from .paper import PaperNumbers, paper_numbers
+from .provenance import manifest_sha256, seeds
+from .records import choose_manifest, read_record, scan
 from .targets import MAIN, target_lines
 
-CSV_COLUMNS = ("method", "split", "n", "success", "ci_low", "ci_high", "j5")
+# Every failure mode but "success", which is the success column itself.
+FAILURE_COLUMNS = tuple(m for m in MODES if m != "success")
+CSV_COLUMNS = ("method", "split", "n", "success", "ci_low", "ci_high", "j5", *FAILURE_COLUMNS)
 CSV_FILES = {"train": "perception.csv", "heldout": "perception_heldout.csv"}
 MARKDOWN_FILE = "perception.md"
 CHART_FILE = "perception.png"
 QUALITATIVE_FILE = "qualitative.png"
+# What the page was drawn from, beside it: a page from other data or settings is redrawn, not kept.
+DRAWN_FROM_FILE = "qualitative.json"
 PERCENT = 100.0
 DIGITS = 2
 
@@ -43,10 +53,12 @@ class Result:
     j5: float | None
     trained_step: int | None
     seconds: float | None
+    failures: dict[str, float | None] | None = None  # FAILURE_COLUMNS -> percent of the samples
 
     def csv_row(self) -> list:
+        shares = [(self.failures or {}).get(m) for m in FAILURE_COLUMNS]
         return [self.method, self.split, self.n, *("" if v is None else v for v in
-                                                  (self.success, self.ci_low, self.ci_high, self.j5))]
+                                                  (self.success, self.ci_low, self.ci_high, self.j5, *shares))]
 
 
 def _percent(rate: dict, key: str) -> float | None:
@@ -54,21 +66,29 @@ def _percent(rate: dict, key: str) -> float | None:
     return None if value is None else round(PERCENT * value, DIGITS)
 
 
-def load_results(layout: Layout, config: BenchmarkConfig) -> list[Result]:
-    """The stored evaluations of the configured methods and splits, in table order (current settings only)."""
-    out = []
-    for method in (m for m in METHODS if m in config.methods):
-        for split in config.splits:
-            for templates in config.templates:
-                record = read_json(layout.eval_path(method, split, templates))
-                if record is None or record.get("settings") != config.result_settings():
-                    continue
-                report = record["report"]
-                top1, j5 = report["success"], report[f"j_at_{report['top_k']}"]
-                out.append(Result(method, SPLIT_LABELS[split], templates, report["n"], _percent(top1, "rate"),
-                                  _percent(top1, "ci_low"), _percent(top1, "ci_high"), _percent(j5, "rate"),
-                                  record.get("trained_step"), record.get("seconds")))
-    return out
+def load_records(layout: Layout, config: BenchmarkConfig, manifest: str | None) -> list[dict]:
+    """The records of the configured methods and splits made with these settings from that dataset."""
+    if manifest is None:
+        return []
+    found = (read_record(layout, m, s, config.result_settings(), manifest)
+             for m in METHODS if m in config.methods for s in config.splits)
+    return [r for r in found if r is not None]
+
+
+def result_of(record: dict, templates: str) -> Result:
+    evaluation = record["evaluations"][templates]
+    report = evaluation["report"]
+    top1, j5 = report["success"], report[f"j_at_{report['top_k']}"]
+    shares = (report.get("failure_modes") or {}).get("shares", {})
+    return Result(record["method"], record["split"], templates, report["n"], _percent(top1, "rate"),
+                  _percent(top1, "ci_low"), _percent(top1, "ci_high"), _percent(j5, "rate"),
+                  record["training"].get("trained_step"), evaluation.get("seconds"),
+                  {m: _percent(shares, m) for m in FAILURE_COLUMNS} if shares else None)
+
+
+def load_results(records: list[dict], config: BenchmarkConfig) -> list[Result]:
+    """One result per (record, asked template set it holds), in table order."""
+    return [result_of(r, t) for r in records for t in config.templates if t in r["evaluations"]]
 
 
 def csv_text(results: list[Result]) -> str:
@@ -117,26 +137,62 @@ def notes(config: BenchmarkConfig, paper: PaperNumbers) -> list[str]:
     return lines
 
 
-def reproduction(layout: Layout, results: list[Result]) -> list[str]:
-    record = read_json(layout.provenance) or {}
-    invocations = record.get("invocations", [])
-    lines = ["Commands run into this directory (in order):", "", "```"]
-    lines += [f"{inv['command']}    # {inv['started']}, graspclip {inv['git_commit']}" for inv in invocations]
-    lines += ["```", ""]
+def failure_table(results: list[Result]) -> list[str]:
+    """Where the top-1 grasps land (training templates): one row per (method, split), shares in %."""
+    rows = [r for r in results if r.templates == "train" and r.failures]
+    lines = ["| method | split | " + " | ".join(m.replace("_", " ") for m in FAILURE_COLUMNS) + " |",
+             "| --- | --- |" + " --- |" * len(FAILURE_COLUMNS)]
+    return lines + [f"| {r.method} | {r.split} | " + " | ".join("—" if r.failures[m] is None else f"{r.failures[m]:.1f}"
+                                                             for m in FAILURE_COLUMNS) + " |" for r in rows]
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds / 60:.1f} min"
+
+
+def reproduction(layout: Layout, config: BenchmarkConfig, records: list[dict], manifest: str | None) -> list[str]:
+    """How the numbers were made: from the records (dataset, commits, hardware, time), and the commands
+    run into this directory when its provenance.json is here."""
+    invocations = (read_json(layout.provenance) or {}).get("invocations", [])
+    lines = []
     if invocations:
-        lines += ["The last one with every option that changes a number spelt out:", "", "```",
+        lines += ["Commands run into this directory (in order):", "", "```"]
+        lines += [f"{inv['command']}    # {inv['started']}, graspclip {inv['git_commit']}" for inv in invocations]
+        lines += ["```", "", "The last one with every option that changes a number spelt out:", "", "```",
                   invocations[-1]["equivalent_command"], "```", ""]
-    dataset = record.get("dataset", {})
-    lines.append(f"- Dataset: `{dataset.get('path')}`, manifest sha256 `{dataset.get('manifest_sha256')}`")
-    lines.append(f"- Seeds: {', '.join(f'{k} {v}' for k, v in record.get('seeds', {}).items())}")
-    commits = sorted({inv["git_commit"] for inv in record.get("invocations", [])})
-    lines.append(f"- Git commit{'s' if len(commits) > 1 else ''}: {', '.join(f'`{c}`' for c in commits)}")
-    seconds = sum(r.seconds or 0.0 for r in results)
-    lines.append(f"- Evaluation time of the stored results: {seconds / 60:.1f} min in all")
+    evaluations = [e for r in records for e in r["evaluations"].values()]
+    trainings = {(r["network"], r["split"]): r["training"] for r in records}  # a network once, whatever uses it
+    sessions = [s for t in trainings.values() for s in t.get("sessions", [])]
+    commits = sorted({p["git_commit"] for p in (*sessions, *evaluations) if p.get("git_commit")})
+    machines = sorted({f"{p['hardware']['name']} ({p['hardware']['device']}, {p['hardware']['torch_threads']} "
+                       f"torch threads)" for p in (*sessions, *evaluations) if p.get("hardware")})
+    trained = [t["seconds"] for t in trainings.values() if t.get("seconds") is not None]
+    untimed = len(trainings) - len(trained)
+    cells = len(config.methods) * len(config.splits)
+    lines += [f"- Records: {len(records)} of the {cells} (method, split) cells asked, in `{layout.records.name}/` "
+              f"(docs/benchmark.md, Records)",
+              f"- Dataset: manifest sha256 `{manifest or '—'}`" + "".join(sorted({f", `{r['dataset']}`" for r in records})),
+              f"- Seeds: {', '.join(f'{k} {v}' for k, v in seeds(config.seed).items())}",
+              f"- Git commit{'s' if len(commits) > 1 else ''}: {', '.join(f'`{c}`' for c in commits) or '—'}",
+              f"- Hardware: {'; '.join(machines) or '—'}",
+              f"- Training time of the {len(trainings)} runs behind them: {_minutes(sum(trained))}"
+              + (f" ({untimed} not timed)" if untimed else ""),
+              f"- Evaluation time: {_minutes(sum(e.get('seconds') or 0.0 for e in evaluations))} in all"]
     return lines
 
 
-def markdown(layout: Layout, config: BenchmarkConfig, results: list[Result], paper: PaperNumbers) -> str:
+def _qualitative_line(layout: Layout, config: BenchmarkConfig, manifest: str | None) -> list[str]:
+    if not (layout.out / QUALITATIVE_FILE).is_file():
+        return []
+    drawn = read_json(layout.report(DRAWN_FROM_FILE)) or {}
+    other = drawn.get("manifest_sha256") != manifest or drawn.get("settings") != config.result_settings()
+    return [f"![GraspCLIP (red-blue) beside OG+TAG (yellow-green, its box in green)]({QUALITATIVE_FILE})", ""] + (
+        [f"(The page is from other data or settings than these tables: see `{DRAWN_FROM_FILE}`.)", ""] if other else [])
+
+
+def markdown(layout: Layout, config: BenchmarkConfig, records: list[dict], manifest: str | None,
+             paper: PaperNumbers) -> str:
+    results = load_results(records, config)
     splits = [SPLIT_LABELS[s] for s in config.splits]
     n = sorted({r.n for r in results})
     limit = f"up to {config.eval_limit} evenly spaced" if config.eval_limit else "all"
@@ -155,18 +211,23 @@ def markdown(layout: Layout, config: BenchmarkConfig, results: list[Result], pap
     if "heldout" in config.templates:
         out += ["## Instructions from the 16 held-out templates", "",
                 *_table(results, [m for m in METHODS if m in config.methods], splits, "heldout", None, None), ""]
-    out += ["## Notes", "", *notes(config, paper), "", f"![success per split]({CHART_FILE})", ""]
-    if (layout.out / QUALITATIVE_FILE).is_file():
-        out += [f"![GraspCLIP (red-blue) beside OG+TAG (yellow-green, its box in green)]({QUALITATIVE_FILE})", ""]
-    out += ["## How these numbers were made", "", *reproduction(layout, results), ""]
+    if any(r.failures for r in results):
+        out += ["## Where the top-1 grasps land", "",
+                "Share of the test samples (training templates) in each failure mode of `graspclip.failures`, in %; "
+                "the rest is the success column.", "", *failure_table(results), ""]
+    out += ["## Notes", "", *notes(config, paper), "", f"![success per split]({CHART_FILE})", "",
+            *_qualitative_line(layout, config, manifest)]
+    out += ["## How these numbers were made", "", *reproduction(layout, config, records, manifest), ""]
     return "\n".join(out)
 
 
-def write_report(layout: Layout, config: BenchmarkConfig) -> dict[str, Path]:
+def write_report(layout: Layout, config: BenchmarkConfig, manifest: str | None) -> dict[str, Path]:
+    """The report of the records made with ``config``'s settings from the dataset ``manifest``."""
     from .chart import draw_chart
 
     paper = paper_numbers()
-    results = load_results(layout, config)
+    records = load_records(layout, config, manifest)
+    results = load_results(records, config)
     paths = {}
     for templates, name in CSV_FILES.items():
         if templates in config.templates:
@@ -175,5 +236,19 @@ def write_report(layout: Layout, config: BenchmarkConfig) -> dict[str, Path]:
     chart = draw_chart([r for r in results if r.templates == "train"], [SPLIT_LABELS[s] for s in config.splits],
                        paper)
     paths[CHART_FILE] = save_png(chart, layout.report(CHART_FILE))
-    paths[MARKDOWN_FILE] = write_text_atomic(layout.report(MARKDOWN_FILE), markdown(layout, config, results, paper))
+    paths[MARKDOWN_FILE] = write_text_atomic(layout.report(MARKDOWN_FILE),
+                                             markdown(layout, config, records, manifest, paper))
     return {k: Path(v) for k, v in paths.items()}
+
+
+def report_from_records(config: BenchmarkConfig, manifest: str | None = None) -> dict[str, Path]:
+    """``--report-only``: the report from OUT/records/ alone. The dataset is ``config.data``'s when given
+    (then it must exist), else ``manifest`` (a sha256 or its prefix), else the only one with records."""
+    layout = Layout(Path(config.out))
+    if config.data:
+        chosen = manifest_sha256(config.data)
+        if manifest and not chosen.startswith(manifest.lower()):
+            raise GraspclipError(f"--manifest {manifest} is not {config.data}'s ({chosen})")
+    else:
+        chosen = choose_manifest(scan(layout, config.result_settings()), manifest)
+    return write_report(layout, config, chosen)

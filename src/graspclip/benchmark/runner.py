@@ -1,11 +1,13 @@
 """The benchmark runner: train what is missing, evaluate what is not stored, write the report.
 
-Resumable at every level: a training run resumes from its checkpoint (graspclip.train), a finished
-one (final/ at the asked steps) is loaded, not retrained; an evaluation whose JSON is stored with the
-same settings (``BenchmarkConfig.result_settings``) is not redone. So stopping and rerunning the
-same command continues where it stopped, and a rerun with everything present trains and evaluates
-nothing (``Benchmark.stats`` lists what an invocation did). Loops go split by split, so a partial
-run already has complete rows of the tables.
+Resumable at every level: a (method, split) cell whose record (graspclip.benchmark.records) holds
+every asked template set is done and needs nothing else, not even its run directory; a training run
+resumes from its checkpoint (graspclip.train), a finished one (final/ at the asked steps) is loaded,
+not retrained. Runs, heads and records are keyed by their settings and the dataset's manifest hash.
+So stopping and rerunning the same command continues where it stopped (on this machine or, with the
+committed records, another), and a rerun with everything recorded trains and evaluates nothing
+(``Benchmark.stats`` lists what an invocation did). Loops go split by split, so a partial run
+already has complete rows of the tables.
 """
 
 from __future__ import annotations
@@ -22,14 +24,14 @@ from ..baselines.head_training import train_and_save_head
 from ..baselines.registry import NETWORKS, Method, PredictorContext, get_method, make_predictor
 from ..baselines.similarity import ClipSimilarity, ContrastiveHead
 from ..baselines.tag import task_agnostic
-from ..data.format import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED, evaluate
 from ..models.encoders import create_encoder
 from .config import BenchmarkConfig
 from .defaults import SPLIT_LABELS
-from .layout import Layout, read_json, trained_step
-from .provenance import record_invocation
+from .layout import FINAL_DIR, Layout, trained_step
+from .provenance import git_commit, manifest_sha256, record_invocation
+from .records import add_evaluation, add_training_session, hardware, now, read_record, settings_key, training_summary
 
 CLIP_ENCODER = "clip-rn50"  # the encoder with its own image-text similarity (no head to train)
 LOG_EVERY = 50  # training log rows (steps)
@@ -46,6 +48,9 @@ class Benchmark:
                  command: str | None = None, log: Callable[[str], None] | None = None) -> None:
         self.config = config.validate()
         self.layout = Layout(Path(config.out))
+        self.manifest = manifest_sha256(config.data)
+        self.run_key = settings_key(config.run_settings(), self.manifest)
+        self.head_key = settings_key(config.head_settings(), self.manifest)
         self.encoder_factory = encoder_factory or create_encoder
         self.command, self.log = command, log or _stderr
         self.stats: dict[str, list] = {"trained": [], "heads": [], "evaluated": []}
@@ -53,7 +58,10 @@ class Benchmark:
         self._features: dict[str, object] = {}  # one FeatureCache per encoder: its RAM part serves every method
         self._crops: dict[str, dict] = {}  # per encoder: scene -> crop features, shared by the splits' heads
         self._clip: ClipSimilarity | None = None
+        self._masks: dict[str, bool] = {}  # split -> whether its test scenes have masks
         self.device = None
+        self.commit: str | None = None  # of the code this invocation runs (read once: others may commit meanwhile)
+        self.ran_on: dict | None = None
 
     # ---- the whole run ----------------------------------------------------------------------
     def run(self) -> dict[str, Path]:
@@ -65,6 +73,7 @@ class Benchmark:
         if cfg.threads:
             torch.set_num_threads(cfg.threads)
         self.device = pick_device(cfg.device)
+        self.commit, self.ran_on = git_commit(), hardware(self.device)
         record_invocation(self.layout, cfg, self.command)
         for split in cfg.splits:
             networks: dict[str, torch.nn.Module] = {}  # loaded once per split, shared by the methods on them
@@ -77,7 +86,7 @@ class Benchmark:
                     for templates in todo:
                         self.evaluate(method, predictor, model, split, templates)
         figure = write_qualitative(self)  # before the report, which shows it when it exists
-        paths = write_report(self.layout, cfg)
+        paths = write_report(self.layout, cfg, self.manifest)
         if figure is not None:
             paths["qualitative"] = figure
         return paths
@@ -86,11 +95,15 @@ class Benchmark:
         """Rewrite the report from what is stored: trains, evaluates and draws nothing."""
         from .report import write_report
 
-        return write_report(self.layout, self.config)
+        return write_report(self.layout, self.config, self.manifest)
 
     def stored(self, method: str, split: str, templates: str) -> bool:
-        record = read_json(self.layout.eval_path(method, split, templates))
-        return record is not None and record.get("settings") == self.config.result_settings()
+        record = read_record(self.layout, method, split, self.config.result_settings(), self.manifest)
+        return record is not None and templates in record["evaluations"]
+
+    def finished(self, network: str, split: str) -> bool:
+        """Whether ``network``'s run on ``split`` is here and trained to the asked steps (loading it trains nothing)."""
+        return (trained_step(self.layout.model_dir(network, split, self.run_key)) or 0) >= self.config.steps
 
     # ---- networks -----------------------------------------------------------------------------
     def encoder(self, name: str, options: dict):
@@ -106,7 +119,7 @@ class Benchmark:
         cfg, net = self.config, NETWORKS[name]
         config = net.model_config(cfg.preset, cfg.encoder, cfg.encoder_options, cfg.model_overrides)
         encoder = self.encoder(config.encoder, config.encoder_options)
-        model_dir = self.layout.model_dir(name, split)
+        model_dir = self.layout.model_dir(name, split, self.run_key)
         step = trained_step(model_dir) or 0
         if step < cfg.steps:
             self._train(net, config, encoder, split)
@@ -121,8 +134,8 @@ class Benchmark:
         from ..train import TrainConfig, Trainer
         from ..train.build import open_dataset
 
-        cfg = self.config
-        run_dir = self.layout.run_dir(net.name, split)
+        cfg, t0 = self.config, time.perf_counter()  # the session's time includes opening its data
+        run_dir = self.layout.run_dir(net.name, split, self.run_key)
         train_cfg = TrainConfig(data=cfg.data, split=split, out=str(run_dir), preset=cfg.preset,
                                 encoder=config.encoder, encoder_options=config.encoder_options or None,
                                 fusion=net.fusion, steps=cfg.steps, batch_size=cfg.batch_size, lr=cfg.lr,
@@ -133,7 +146,10 @@ class Benchmark:
             model = net.build(config, encoder)
         data = task_agnostic(open_dataset(train_cfg.resolved(), model, "train")) if net.task_agnostic else None
         self.log(f"training {net.name} on the {SPLIT_LABELS[split]} split to step {cfg.steps} in {run_dir}")
-        Trainer(train_cfg, model=model, train_data=data, validate=False, progress=cfg.progress).run()
+        result = Trainer(train_cfg, model=model, train_data=data, validate=False, progress=cfg.progress).run()
+        add_training_session(run_dir, {"from_step": result.resumed_from or 0, "to_step": result.step,
+                                       "seconds": round(time.perf_counter() - t0, 1), "hardware": self.ran_on,
+                                       "git_commit": self.commit, "finished": now()})
         self.stats["trained"].append((net.name, split))
 
     # ---- the image-text similarity ------------------------------------------------------------
@@ -144,7 +160,7 @@ class Benchmark:
             if self._clip is None:
                 self._clip = ClipSimilarity.load(**model.config.encoder_options)
             return self._clip.to(self.device)
-        head_dir = self.layout.head_dir(split)
+        head_dir = self.layout.head_dir(split, self.head_key)
         try:
             head = ContrastiveHead.load(head_dir)
         except GraspclipError:
@@ -181,25 +197,32 @@ class Benchmark:
         return self._features[key]
 
     def test_dataset(self, method: Method, model, split: str, templates: str):
-        from ..data.dataset import GraspDataset
+        from ..data.dataset import GraspDataset, has_masks
 
+        if split not in self._masks:
+            self._masks[split] = has_masks(self.config.data, split, "test")
+        # Masks for every method (not only those that read them): the failure modes place the top-1 grasp
+        # on them. Letterboxed, as graspclip eval opens it, so centre distances are in the image's pixels.
         return GraspDataset(self.config.data, split, side="test", image_size=model.config.input_size,
-                            templates=templates, seed=EVAL_SEED, with_masks=method.needs_masks)
+                            templates=templates, seed=EVAL_SEED, fit="letterbox",
+                            with_masks=method.needs_masks or self._masks[split])
 
     def evaluate(self, method: Method, predictor, model, split: str, templates: str) -> dict:
         cfg = self.config
         t0 = time.perf_counter()
         report = evaluate(predictor, self.test_dataset(method, model, split, templates), split, "test", templates,
                           max_samples=cfg.eval_limit, features=self.features(model), progress=cfg.progress)
-        record = {"method": method.name, "split": SPLIT_LABELS[split], "templates": templates,
-                  "settings": cfg.result_settings(), "network": method.network,
-                  "trained_step": trained_step(self.layout.model_dir(method.network, split)),
-                  "seconds": round(time.perf_counter() - t0, 1), "report": report.to_dict()}
-        write_json_atomic(self.layout.eval_path(method.name, split, templates), record)
+        evaluation = {"report": report.to_dict(), "seconds": round(time.perf_counter() - t0, 1),
+                      "hardware": self.ran_on, "git_commit": self.commit, "finished": now()}
+        run_dir = self.layout.run_dir(method.network, split, self.run_key)
+        training = training_summary(run_dir, method.network, trained_step(run_dir / FINAL_DIR))
+        add_evaluation(self.layout, method=method.name, split=split, network=method.network,
+                       settings=cfg.result_settings(), manifest=self.manifest, dataset=str(cfg.data),
+                       training=training, templates=templates, evaluation=evaluation)
         self.stats["evaluated"].append((method.name, split, templates))
         self.log(f"{method.name}, {SPLIT_LABELS[split]} split, {templates} templates: top-1 {report.success}, "
                  f"J@{report.top_k} {100 * report.j_at_k.rate:.1f}%")
-        return record
+        return evaluation
 
 
 def run_benchmark(config: BenchmarkConfig, **kwargs) -> dict[str, Path]:

@@ -56,8 +56,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"), default=S)
     parser.add_argument("--no-progress", dest="progress", action="store_false", default=S, help="no progress bars")
     parser.add_argument("--report-only", action="store_true",
-                        help="only rewrite the report from the stored results of these methods and splits "
-                             "(train and evaluate nothing; missing results are left out)")
+                        help="only rewrite the report from OUT/records/ for these methods, splits and settings "
+                             "(train and evaluate nothing; missing results are left out; --data may be left out)")
+    parser.add_argument("--manifest", metavar="SHA256", default=None,
+                        help="with --report-only and no --data: report the records of the dataset with this "
+                             "manifest sha256 (or prefix), when OUT/records/ holds several datasets'")
 
 
 def build_config(args: argparse.Namespace):
@@ -77,6 +80,8 @@ def build_config(args: argparse.Namespace):
             raise GraspclipError("--quick generates its own dataset into OUT/quick-data; leave out --data")
         return quick_config(args.out, **options)
     if "data" not in args:
+        if getattr(args, "report_only", False):  # the records are enough
+            return BenchmarkConfig(data="", out=args.out, **options).validate(need_data=False)
         raise GraspclipError("no dataset given (--data DIR), or use --quick")
     return BenchmarkConfig(data=args.data, out=args.out, **options)
 
@@ -85,11 +90,18 @@ def run(args: argparse.Namespace) -> int:
     from ..benchmark import Benchmark
 
     t0 = time.perf_counter()
-    bench = Benchmark(build_config(args), command=shlex.join(["graspclip", *sys.argv[1:]]))
+    config = build_config(args)
     if args.report_only:
-        for name, path in bench.report().items():
+        from ..benchmark.report import report_from_records
+
+        for name, path in report_from_records(config.validate(need_data=False), args.manifest).items():
             print(f"  {name}: {path}")
         return 0
+    if args.manifest:
+        from ..errors import GraspclipError
+
+        raise GraspclipError("--manifest only chooses among records with --report-only; a run uses --data's")
+    bench = Benchmark(config, command=shlex.join(["graspclip", *sys.argv[1:]]))
     paths = bench.run()
     done = {k: len(v) for k, v in bench.stats.items()}
     print(f"trained {done['trained']} networks and {done['heads']} image-text heads, ran {done['evaluated']} "
