@@ -22,7 +22,6 @@ The leakage rules (tests check each one on generated data):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping, Sequence
 
