@@ -16,7 +16,7 @@ from graspclip.annotate.app import create_app  # noqa: E402
 from graspclip.data.importers import import_dataset, store  # noqa: E402
 from graspclip.data.reader import DatasetReader  # noqa: E402
 from test_import_sources import make_ocid_vlg  # noqa: E402
-from test_serve_support import serving  # noqa: E402
+from helpers.serve import serving  # noqa: E402
 
 @contextmanager
 def running_server(root):

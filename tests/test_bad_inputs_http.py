@@ -26,8 +26,9 @@ from graspclip.serve import inference  # noqa: E402
 from graspclip.serve.app import create_app  # noqa: E402
 from graspclip.serve.limits import MAX_INT_DIGITS, ServeLimits  # noqa: E402
 from graspclip.serve.server import http_protocol  # noqa: E402
-from test_serve_support import (example, free_port, get, multipart, one_torch_thread, png_bytes,  # noqa: E402, F401
-                                post, tiny_models)
+from helpers.serve import example, free_port, get, multipart, png_bytes, post, tiny_models  # noqa: E402
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "serving.md"
 TIMEOUT_S = 3.0  # --timeout of the server under test: short, so a stalled body is cut off quickly

@@ -13,7 +13,7 @@ import pytest
 from graspclip.cli import main
 from graspclip.errors import GraspclipError
 from graspclip.models import graspclip as graspclip_module
-from test_serve_support import example, tiny_model_dir
+from helpers.serve import example, tiny_model_dir
 
 CONFIG_CASES = [  # (name, key, value, words the message must hold)
     ("zero heads", "num_heads", 0, "num_heads must be in 1..1024, got 0"),

@@ -18,7 +18,7 @@ from graspclip.grasp import Grasp
 from graspclip.images import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 from graspclip.models import graspclip as graspclip_module
 from graspclip.viz import HEATMAP_ALPHA, heatmap_rgb, overlay
-from test_serve_support import example, tiny_model_dir
+from helpers.serve import example, tiny_model_dir
 
 OK = "pick up the mug"
 

@@ -18,7 +18,7 @@ from graspclip.models import GraspCLIP
 from graspclip.models.encoders import FrozenEncoder
 from graspclip.models.features import TextFeatures
 from test_data_helpers import reference_dataset
-from test_train_support import INPUT, WORDS, FakeGraspDataset, TinyText, TinyVisual, single_thread, tiny_config
+from helpers.train import INPUT, WORDS, FakeGraspDataset, TinyText, TinyVisual, single_thread, tiny_config
 
 HIGH_CHANNELS = TinyVisual.channels[2]
 CROP = 32  # the tiny encoder's smallest input (its /32 map is 1 x 1)

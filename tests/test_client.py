@@ -18,8 +18,9 @@ pytest.importorskip("fastapi")
 from graspclip.client import GraspClient, GraspServiceError, png_from_array  # noqa: E402
 from graspclip.serve.app import create_app  # noqa: E402
 from test_serve_api import CALIBRATION, TABLE_MM  # noqa: E402
-from test_serve_support import (EXAMPLES, example, example_array, one_torch_thread, serving,  # noqa: E402, F401
-                                tiny_models)
+from helpers.serve import EXAMPLES, example, example_array, serving, tiny_models  # noqa: E402
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 CLIENT_FILE = Path(__file__).resolve().parent.parent / "src" / "graspclip" / "client.py"
 ROBOT_EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "robot_client.py"

@@ -13,7 +13,7 @@ from graspclip.errors import GraspclipError
 from graspclip.evaluate import evaluate, evenly_spaced
 from graspclip.grasp import Grasp
 from graspclip.train.cache import FeatureCache
-from test_train_support import INPUT, FakeGraspDataset, single_thread, tiny_model
+from helpers.train import INPUT, FakeGraspDataset, single_thread, tiny_model
 
 
 @pytest.fixture(autouse=True)

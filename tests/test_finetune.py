@@ -2,7 +2,7 @@
 
 The imported data is the tiny Cornell fixture (tests/test_import_sources.py, the published layout,
 640 x 480 images), the generated data the shared 64-px reference dataset, the model the tiny
-stand-in of tests/test_train_support.py (a training step takes milliseconds).
+stand-in of tests/helpers/train.py (a training step takes milliseconds).
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ from graspclip.train import TrainConfig, Trainer
 from graspclip.train.sampler import MIXED_IN, MixedDataset, ResumableSampler, mix_count
 from test_data_helpers import reference_dataset
 from test_import_sources import CORNELL_IMAGES, make_cornell
-from test_train_cli import tiny_loading  # noqa: F401 (a fixture: saved models load with the tiny encoder)
-from test_train_support import INPUT, FakeGraspDataset, run_dir_tensors, single_thread, tiny_model
+from helpers.train import INPUT, FakeGraspDataset, run_dir_tensors, single_thread, tiny_model
 
 SPLIT = "image_wise"
 MIX_RATIO = 0.4  # 3 Cornell training images -> round(3 * 0.4 / 0.6) = 2 generated samples per epoch

@@ -46,7 +46,7 @@ def test_canonical_form_keeps_the_tensor_bytes():
 
 
 def test_a_model_saved_twice_gives_the_same_files(tmp_path):
-    from test_serve_support import tiny_model_copy
+    from helpers.serve import tiny_model_copy
 
     model = tiny_model_copy()
     saved = [model.save_pretrained(tmp_path / str(i)) for i in range(8)]  # 2 metadata keys: 1 in 128 by luck

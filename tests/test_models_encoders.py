@@ -9,7 +9,8 @@ import torch
 from graspclip.errors import GraspclipError
 from graspclip.models import create_encoder, list_encoders, register_encoder
 from graspclip.models.efficientnet import lite0_classifier, load_lite0_state_dict
-from test_models_support import _single_threaded, offline  # noqa: F401 (fixtures)
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 ESPRESSO, CUP, COFFEE_MUG = 967, 968, 504  # ImageNet class indices
 H, W = 224, 160  # a non-square input: strides must hold per axis

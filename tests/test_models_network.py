@@ -11,7 +11,8 @@ from graspclip.errors import GraspclipError
 from graspclip.models import GraspCLIP, ModelConfig, PRESETS
 from graspclip.models import graspclip as graspclip_module
 from graspclip.models.fusion import AffordanceAttention
-from test_models_support import _single_threaded, offline  # noqa: F401 (fixtures)
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 SMALL = dict(input_size=64, map_size=32)  # the cpu architecture on a small input: fast tests
 FUSIONS = [("cog", "fag"), ("cog", "cog"), ("fag",), ("fag", "cog")]

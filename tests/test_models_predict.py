@@ -14,7 +14,7 @@ from graspclip.grasp import Grasp, angle_difference
 from graspclip.metrics import grasp_success
 from graspclip.models import GraspCLIP, ImageEncoding, ModelConfig
 from graspclip.models.preprocess import MAX_IMAGE_SIDE, PAD_VALUE, letterbox, to_rgb_uint8
-from test_models_support import block_scene, offline_encoder, one_thread
+from helpers.models import block_scene, offline_encoder, one_thread
 
 LOGIT = 10.0  # |logit| of a synthetic "certain" map value
 

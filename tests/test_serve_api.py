@@ -22,9 +22,10 @@ from graspclip.serve import inference, poses  # noqa: E402
 from graspclip.serve.app import create_app  # noqa: E402
 from graspclip.serve.errors import ApiError  # noqa: E402
 from graspclip.serve.limits import ServeLimits  # noqa: E402
-from test_serve_support import (GIF, assert_same_grasps, example, example_array, get,  # noqa: E402, F401
-                                one_torch_thread, png_bytes, post, post_form, post_json, serving, tiny_model_copy,
-                                tiny_models)
+from helpers.serve import (GIF, assert_same_grasps, example, example_array, get, png_bytes, post,  # noqa: E402
+                           post_form, post_json, serving, tiny_model_copy, tiny_models)
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 LIMITS = ServeLimits(max_request_bytes=1536 * 1024, max_image_side=1024, max_instruction_chars=100, max_top_k=5)
 KITCHEN = ("kitchen.png", example("kitchen"))

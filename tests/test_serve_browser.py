@@ -15,8 +15,9 @@ import pytest
 pytest.importorskip("fastapi")
 
 from graspclip.serve.app import create_app  # noqa: E402
-from test_serve_support import (EXAMPLES, GIF, example, one_torch_thread, post_form, serving,  # noqa: E402, F401
-                                tiny_models)
+from helpers.serve import EXAMPLES, GIF, example, post_form, serving, tiny_models  # noqa: E402
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 TIMEOUT_MS = 20_000
 BEST = (230, 30, 30)  # graspclip.viz.BEST_COLOR

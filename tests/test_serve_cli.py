@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("uvicorn")
 
 from graspclip.cli import main  # noqa: E402
-from test_serve_support import example, free_port, post_form, tiny_model_dir  # noqa: E402
+from helpers.serve import example, free_port, post_form, tiny_model_dir  # noqa: E402
 
 START_TIMEOUT_S = 90  # the process imports torch and loads the model: slow on a shared CI machine
 STOP_TIMEOUT_S = 15

@@ -15,8 +15,10 @@ from graspclip.commands.predict import grasps_json  # noqa: E402
 from graspclip.serve.app import create_app  # noqa: E402
 from graspclip.serve.limits import ServeLimits  # noqa: E402
 from graspclip.serve.pool import PoolFull, WorkerPool  # noqa: E402
-from test_serve_support import (assert_same_grasps, example, example_array, get, one_torch_thread,  # noqa: E402, F401
-                                post_form, serving, tiny_model_copy, tiny_models)
+from helpers.serve import (assert_same_grasps, example, example_array, get, post_form, serving,  # noqa: E402
+                           tiny_model_copy, tiny_models)
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
 WAIT_S = 10.0  # generous bound on anything a test waits for (a shared CI machine is slow)
 OK = {"instruction": "pick up the mug"}

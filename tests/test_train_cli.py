@@ -13,9 +13,8 @@ from graspclip.cli import build_parser, main
 from graspclip.errors import GraspclipError
 from graspclip.evaluate import evaluate
 from graspclip.models import GraspCLIP
-from graspclip.models.encoders import FrozenEncoder
 from test_data_helpers import reference_dataset
-from test_train_support import TinyText, TinyVisual, single_thread, tiny_model
+from helpers.train import single_thread, tiny_model
 
 
 @pytest.fixture(autouse=True)
@@ -27,17 +26,6 @@ def _one_thread():
 @pytest.fixture(scope="module")
 def ref(tmp_path_factory):
     return reference_dataset(tmp_path_factory)
-
-
-@pytest.fixture
-def tiny_loading(monkeypatch):
-    """Saved models load with the tiny encoder instead of the offline one."""
-    original = GraspCLIP.from_pretrained.__func__
-
-    def from_pretrained(cls, directory=None, **kwargs):
-        return original(cls, directory, encoder=FrozenEncoder(TinyVisual(), TinyText()))
-
-    monkeypatch.setattr(GraspCLIP, "from_pretrained", classmethod(from_pretrained))
 
 
 @pytest.fixture

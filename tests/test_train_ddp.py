@@ -20,7 +20,7 @@ WORKER = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     import torch
     torch.set_num_threads(1)
-    from test_train_support import FakeGraspDataset, tiny_model
+    from helpers.train import FakeGraspDataset, tiny_model
     from graspclip.train import TrainConfig, Trainer
 
     out, cache = sys.argv[1:3]

@@ -14,8 +14,8 @@ from graspclip.errors import GraspclipError
 from graspclip.models import GraspCLIP
 from graspclip.models.encoders import FrozenEncoder
 from graspclip.train import TrainConfig, Trainer
-from test_train_support import (FakeGraspDataset, TinyText, TinyVisual, run_dir_tensors, single_thread,
-                                tiny_model)
+from helpers.train import (FakeGraspDataset, TinyText, TinyVisual, run_dir_tensors, single_thread,
+                           tiny_model)
 
 SAMPLES = 5  # with batch 2: batches of 2, 2, 1, so steps cross epochs and hit the short batch
 STEPS = 7

@@ -16,7 +16,7 @@ from graspclip.train.checkpoint import (find_checkpoint, flatten_optimizer, repl
 from graspclip.train.config import TrainConfig
 from graspclip.train.rng import capture_rng, preserved_rng, restore_rng
 from graspclip.train.sampler import ResumableSampler
-from test_train_support import FakeGraspDataset, single_thread, tiny_model
+from helpers.train import FakeGraspDataset, single_thread, tiny_model
 
 
 @pytest.fixture(autouse=True)

@@ -1,5 +1,7 @@
 """Helpers for the serving, client and ONNX tests: one small seeded model per test run, a
-server on a free loopback port, and request builders. (No tests here.)"""
+server on a free loopback port, and request builders. (No tests here. The ``one_torch_thread``
+fixture these modules use, torch on one thread per worker as ``graspclip serve`` sets it, is in
+conftest.py.)"""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "src" / "graspclip" / "serve" / "static" / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "src" / "graspclip" / "serve" / "static" / "examples"
 # The cpu preset at 128 px: the real architecture (random encoder, seeded), small enough that
 # building, copying and exporting it fits the tests' time budget on a shared 2-core machine.
 TINY = dict(encoder="random", input_size=128, map_size=64)
@@ -60,19 +62,6 @@ def tiny_model_copy():
 def tiny_models(workers: int = 2) -> tuple:
     """``workers`` independent copies, as ``graspclip serve`` gives its workers."""
     return tuple(tiny_model_copy() for _ in range(workers))
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_torch_thread():
-    """Torch on one thread per worker, as ``graspclip serve`` sets it (``configure_threads``):
-    on a busy 2-core machine oversubscribed threads make each inference ~10x slower. The
-    previous setting is restored for the modules that follow. Import it to use it."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def example(name: str = "kitchen") -> bytes:

@@ -18,7 +18,8 @@ from graspclip.grasp import Grasp
 from graspclip.models import GraspCLIP, ModelConfig
 from graspclip.models.encoders import FrozenEncoder
 from graspclip.models.features import TextFeatures, VisualFeatures
-from test_models_support import one_thread
+
+from .models import one_thread
 
 INPUT = 64
 TOKENS = 12

@@ -1,11 +1,11 @@
-"""Shared helpers for the test_models_* files: encoders loaded once per session, synthetic scenes."""
+"""Shared by the model tests: the offline encoder loaded once per session, one torch thread, synthetic
+scenes. (No tests here; the ``offline`` and ``one_torch_thread`` fixtures are in conftest.py.)"""
 
 import contextlib
 import functools
 import math
 
 import numpy as np
-import pytest
 import torch
 
 from graspclip.grasp import Grasp
@@ -32,18 +32,6 @@ def one_thread():
         yield
     finally:
         torch.set_num_threads(before)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _single_threaded():
-    """Test modules that import this fixture run torch single-threaded (see one_thread)."""
-    with one_thread():
-        yield
-
-
-@pytest.fixture(scope="module")
-def offline():
-    return offline_encoder()
 
 
 def block_scene(rng: np.random.Generator, colours, size: int, jaw: float):
