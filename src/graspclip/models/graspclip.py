@@ -209,7 +209,8 @@ class GraspCLIP(nn.Module):
         outputs = self.forward_features(visual, self.encode_text(instructions))
         quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
         width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
-        angle = outputs["angle"].cpu().numpy()  # logits: the argmax bin is the same as for probabilities
+        angle = outputs["angle"].cpu().numpy()  # logits (the codec smooths their probabilities at the peaks)
+        target = torch.sigmoid(outputs[TARGET_HEAD][:, 0]).cpu().numpy() if TARGET_HEAD in outputs else None
         results = []
         for i, enc in enumerate(encodings):
             valid = enc.transform.valid_mask(self.config.map_size)
@@ -219,6 +220,8 @@ class GraspCLIP(nn.Module):
             if return_maps:
                 maps = {"quality": q.astype(np.float32), "angle": 1.0 / (1.0 + np.exp(-angle[i])),
                         "width": width[i], "valid": valid}
+                if target is not None:  # the auxiliary head's guess of the parts the instruction means
+                    maps[TARGET_HEAD] = target[i]
                 results.append((grasps, maps))
             else:
                 results.append(grasps)

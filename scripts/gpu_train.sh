@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# One prepared GPU job (the device tool lends a GPU for ~10 minutes now and then; never depend on it):
+# generate the data on all cores, train the shipped recipe from the shipped model, validate on another
+# seed, evaluate on a fresh seed, and leave the model, its logs and the numbers in one folder.
+#
+#   OUT=/tmp/out bash scripts/gpu_train.sh                       # on the device machine ($OUT comes back)
+#   OUT=/tmp/out SCENES=8 VAL_SCENES=4 STEPS=4 bash scripts/gpu_train.sh   # a toy run, to test it on CPU
+#
+# Budget (about 10 minutes in all): TIME_LIMIT seconds for training; the run checkpoints every 250
+# steps and stops cleanly on SIGTERM, so `timeout` leaves a resumable run and a final model.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:?set OUT to the output folder}
+G=${GRASPCLIP:-.venv/bin/graspclip}
+PY=${PYTHON:-.venv/bin/python}
+SCENES=${SCENES:-1500}
+VAL_SCENES=${VAL_SCENES:-200}
+STEPS=${STEPS:-20000}
+BATCH=${BATCH:-32}
+LR=${LR:-6e-4}  # the CPU recipe's 3e-4 at batch 8, scaled by sqrt(32 / 8)
+TIME_LIMIT=${TIME_LIMIT:-330}
+WORKERS=${WORKERS:-$(nproc)}
+export MUJOCO_GL=${MUJOCO_GL:-egl}
+mkdir -p "$OUT"
+[ -x "$G" ] || bash scripts/setup.sh >"$OUT/setup.log" 2>&1
+{ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader 2>/dev/null || echo "no GPU"; nproc; } >"$OUT/hardware.txt"
+
+t0=$(date +%s)
+$G data generate --out data/main --scenes "$SCENES" --seed 0 --workers "$WORKERS" --no-progress
+$G data generate --out data/val --scenes "$VAL_SCENES" --seed 1 --workers "$WORKERS" --no-progress
+$G data generate --out data/fresh --scenes "$VAL_SCENES" --seed 2026 --workers "$WORKERS" --no-progress
+echo "data: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
+
+# The shipped recipe (docs/training.md), at the GPU's batch size and lr scaled with it.
+t0=$(date +%s)
+timeout -s TERM "$TIME_LIMIT" $G train --data data/main --split scene --init src/graspclip/assets/model \
+  --out "$OUT/run" --steps "$STEPS" --batch-size "$BATCH" --lr "$LR" --seed 0 --val-data data/val \
+  --eval-every 1000 --eval-samples 300 --log-every 50 --checkpoint-every 250 --num-workers 4 \
+  --model-option decoding=preset --no-progress || true
+# A stopped run has a checkpoint, not a final model: "train" again to the checkpoint's step finalises it.
+if [ ! -d "$OUT/run/final" ]; then
+  at=$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["train"]["step"])' "$OUT/run/checkpoint/state.json")
+  $G train --out "$OUT/run" --steps "$at" --no-progress
+fi
+echo "train: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
+
+# Read once: the fresh seed's scene-split test side, training and held-out templates.
+$G eval --model "$OUT/run/final" --data data/fresh --split scene --limit 1000 --json >"$OUT/eval_fresh.json"
+$G eval --model "$OUT/run/final" --data data/fresh --split scene --limit 1000 --templates heldout --json \
+  >"$OUT/eval_fresh_heldout.json"
+cp data/main/manifest.json "$OUT/manifest_main.json"
+echo "done: $OUT"
