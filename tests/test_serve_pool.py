@@ -3,8 +3,9 @@ requests that get exactly the answers they would get alone."""
 
 from __future__ import annotations
 
+import concurrent.futures
+import queue
 import threading
-import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -43,13 +44,17 @@ class Gate:
 
 # ---- the pool alone ----------------------------------------------------------------------------
 def test_pool_bounds_its_queue_and_skips_jobs_whose_caller_gave_up():
-    release = threading.Event()
+    started, release = threading.Event(), threading.Event()
+
+    def hold(m):  # the worker has taken it off the queue once it runs
+        started.set()
+        return release.wait(WAIT_S) and m
+
     pool = WorkerPool(["model"], queue_size=1)
     try:
-        running = pool.submit(lambda m: release.wait(WAIT_S) and m)
-        deadline = time.monotonic() + WAIT_S
-        while pool.busy == 0 and time.monotonic() < deadline:
-            time.sleep(0.01)
+        running = pool.submit(hold)
+        assert started.wait(WAIT_S)
+        assert pool.busy == 1
         ran = []
         waiting = pool.submit(lambda m: ran.append(m))
         with pytest.raises(PoolFull):
@@ -98,24 +103,50 @@ def test_concurrent_requests_get_the_answers_they_would_get_alone():
         assert_same_grasps(doc["grasps"], expected[case])
 
 
-def test_a_full_queue_is_503_and_a_slow_answer_is_504():
+class WatchedPool(WorkerPool):
+    """The app's pool, handing the test each job it accepts (a job is queued when ``submit`` returns)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.accepted: queue.Queue = queue.Queue()
+
+    def submit(self, fn):
+        future = super().submit(fn)
+        self.accepted.put(future)
+        return future
+
+
+def test_a_full_queue_is_503_and_a_slow_answer_is_504(monkeypatch):
+    """Triggered by events, not sleeps: the worker is held by a gate, the queue is known full when
+    the pool has accepted the second job, and the service is free again when the worker has
+    dropped the job whose caller timed out."""
+    import graspclip.serve.app as app_module
+
+    pools = []
+
+    def watched_pool(*args, **kwargs):
+        pools.append(WatchedPool(*args, **kwargs))
+        return pools[-1]
+
+    monkeypatch.setattr(app_module, "WorkerPool", watched_pool)
     gated = Gate(tiny_models()[0])
     with serving(create_app([gated], ServeLimits(queue_size=1, timeout_s=1.5))) as base:
+        accepted = pools[0].accepted
         with ThreadPoolExecutor(2) as ex:
             first = ex.submit(post_form, base, OK, {"image": ("k.png", example())})  # holds the only worker
             assert gated.entered.acquire(timeout=WAIT_S)
+            first_job = accepted.get(timeout=WAIT_S)
             second = ex.submit(post_form, base, OK, {"image": ("k.png", example())})  # fills the queue
-            deadline = time.monotonic() + WAIT_S
-            while time.monotonic() < deadline and not (second.done() or _waiting(base) == 1):
-                time.sleep(0.02)
+            second_job = accepted.get(timeout=WAIT_S)
+            assert _health(base)["waiting"] == 1
             status, doc = post_form(base, OK, {"image": ("k.png", example())})
             assert (status, doc["error"]["code"]) == (503, "overloaded")
             assert (first.result(WAIT_S)[0], first.result()[1]["error"]["code"]) == (504, "timeout")
             assert second.result(WAIT_S)[0] == 504  # timed out in the queue: never run
             gated.gate.set()
-        deadline = time.monotonic() + WAIT_S
-        while time.monotonic() < deadline and _busy(base):
-            time.sleep(0.02)
+        # wait() returns for a cancelled job only once the worker has taken it off the queue and dropped it
+        done, _ = concurrent.futures.wait([first_job, second_job], timeout=WAIT_S)
+        assert len(done) == 2 and second_job.cancelled()
         status, doc = post_form(base, OK, {"image": ("k.png", example())})
         assert status == 200 and doc["grasps"]  # the service recovered
 
@@ -124,11 +155,3 @@ def _health(base):
     import json
 
     return json.loads(get(base, "/v1/health")[1])
-
-
-def _waiting(base) -> int:
-    return _health(base)["waiting"]
-
-
-def _busy(base) -> int:
-    return _health(base)["busy"]
