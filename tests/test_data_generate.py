@@ -55,6 +55,7 @@ def test_a_different_seed_gives_a_different_dataset(tmp_path):
     assert a["scenes"][0]["sha256"]["rgb.png"] != b["scenes"][0]["sha256"]["rgb.png"]
 
 
+@pytest.mark.slow  # generates, kills and resumes a subprocess, ~8 s
 def test_resume_after_a_killed_run(ref, tmp_path):
     """SIGKILL a generator mid-run, damage what it left, resume: the bytes equal an unbroken run."""
     out = tmp_path / "killed"

@@ -144,6 +144,7 @@ def test_resumed_mixed_run_equals_an_uninterrupted_one(cornell, generated, tmp_p
         run("resumed", steps=9, mix_ratio=0.2)  # another mixture is another experiment
 
 
+@pytest.mark.slow  # trains to a better metric, ~17 s
 def test_fine_tuning_improves_the_training_metric(cornell, tmp_path):
     model = tiny_model(seed=0, cls=GraspCLIP, codec=CORNELL_CODEC.to_dict())
     before = evaluate(model, cornell, SPLIT, side="train", top_k=1)

@@ -18,6 +18,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from graspclip.language_probe import object_probe, part_probe  # noqa: E402
 from graspclip.models.graspclip import GraspCLIP  # noqa: E402
 
+pytestmark = pytest.mark.slow  # the shipped model on freshly rendered scenes, ~9 s
+
 CASES = 12  # per probe: a few seconds of rendering and prediction
 SEED = 0
 # Well above what a language-blind model can reach (0) and, for objects, above chance (~1/4).

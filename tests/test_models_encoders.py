@@ -147,6 +147,7 @@ def test_registry():
         register_encoder("offline")(lambda: None)
 
 
+@pytest.mark.slow  # builds CLIP RN50 twice, ~7 s
 def test_clip_weights_from_a_local_safetensors_file(tmp_path):
     import open_clip
     from safetensors.torch import save_file

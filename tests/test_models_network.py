@@ -40,6 +40,7 @@ def test_every_fusion_variant_gives_the_same_shapes(offline, features, fusion):
     assert all(torch.isfinite(v).all() for v in out.values())
 
 
+@pytest.mark.slow  # builds the paper preset with CLIP RN50, ~6 s
 def test_paper_preset_with_clip_rn50_matches_the_papers_sizes():
     with pytest.warns(UserWarning, match="random weights"):
         model = GraspCLIP(ModelConfig.from_preset("paper", encoder="clip-rn50"))

@@ -167,6 +167,7 @@ def test_an_empty_lift_gets_one_second_try_counted_apart(gen, monkeypatch):
     plain.close()
 
 
+@pytest.mark.slow  # simulated trials, ~28 s
 def test_oracle_succeeds_on_single_object_trials(gen):
     """The robot side alone (transforms, planning, physics): with ground-truth grasps that pass the
     physical label check, >= 95 % of single-object trials (random pose, camera jitter) succeed."""

@@ -31,6 +31,7 @@ def test_bad_options_are_one_line_errors(argv, message, capsys):
     assert capsys.readouterr().err.strip() == f"graspclip: error: {message}, got {argv[1]}"
 
 
+@pytest.mark.slow  # a `graspclip serve` process loads torch and a model, ~12 s
 def test_serve_starts_answers_and_stops_on_ctrl_c():
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "graspclip.cli", "serve", "--model", str(tiny_model_dir()),
