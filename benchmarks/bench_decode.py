@@ -32,6 +32,8 @@ def main(argv=None) -> int:
     p.add_argument("--limit", type=int, default=600, help="evenly spaced samples")
     p.add_argument("--angle-sigma", type=float, nargs="+", default=[0.0])
     p.add_argument("--jaw-height", type=float, nargs="+", default=None, help="default: the model's")
+    p.add_argument("--quality-sigma", type=float, nargs="+", default=None,
+                   help="Gaussian smoothing of the quality map before the peaks, map pixels (default: the model's)")
     p.add_argument("--target-gate", type=float, nargs="+", default=[0.0],
                    help="models with a target head: quality x target probability ** this before the peaks")
     p.add_argument("--threads", type=int, default=1)
@@ -56,8 +58,9 @@ def main(argv=None) -> int:
                       with_masks=has_masks(args.data, args.split, args.side))
     loader = DataLoader(Subset(ds, evenly_spaced(len(ds), args.limit)), batch_size=8, collate_fn=collate_grasp_batch)
     heights = args.jaw_height or [model.codec.jaw_height]
-    variants = list(itertools.product(args.angle_sigma, heights, args.target_gate))
-    codecs = [replace(model.codec, angle_sigma=s, jaw_height=h) for s, h, _ in variants]
+    qsigmas = args.quality_sigma or [model.codec.quality_sigma]
+    variants = list(itertools.product(args.angle_sigma, heights, args.target_gate, qsigmas))
+    codecs = [replace(model.codec, angle_sigma=s, jaw_height=h, quality_sigma=q) for s, h, _, q in variants]
     ont = load_ontology()
     ok = {v: [] for v in variants}
     modes = {v: [] for v in variants}
@@ -78,9 +81,10 @@ def main(argv=None) -> int:
     out = []
     for v in variants:
         rate, f = success_rate(ok[v]), FailureModes.collect(modes[v], [])
-        out.append({"angle_sigma": v[0], "jaw_height": v[1], "target_gate": v[2], "success": rate.rate, "ci_low": rate.ci_low,
+        out.append({"angle_sigma": v[0], "jaw_height": v[1], "target_gate": v[2], "quality_sigma": v[3],
+                    "success": rate.rate, "ci_low": rate.ci_low,
                     "ci_high": rate.ci_high, "n": rate.n, "shares": f.to_dict()["shares"]})
-        print(f"angle_sigma {v[0]:>4g}  jaw {v[1]:>5.2f} px  gate {v[2]:g}: top-1 {rate}  " +
+        print(f"angle_sigma {v[0]:>4g}  jaw {v[1]:>5.2f} px  gate {v[2]:g}  quality_sigma {v[3]:g}: top-1 {rate}  " +
               "  ".join(f"{m} {100 * f.share(m):.1f}" for m in ("wrong_object", "off_object", "wrong_part",
                                                                 "rectangle_angle", "rectangle_offset")))
     print(f"{len(ok[variants[0]])} samples of {args.data} ({args.split} {args.side}), model "

@@ -135,8 +135,6 @@ def throughput(args, workdir: Path, data: Path | None) -> list[tuple[str, float,
 
 def compare_step(args, data: Path, workdir: Path) -> None:
     """Old (dense) beside new (sparse) training steps on the same batches; see the module docstring."""
-    import copy
-
     import torch
 
     from graspclip.data.dataset import GraspDataset, collate_grasp_batch
@@ -151,37 +149,41 @@ def compare_step(args, data: Path, workdir: Path) -> None:
                                    fit="letterbox", sparse_angle=(mode == "new")) for mode in ("old", "new")}
     order = torch.randperm(len(datasets["old"]), generator=torch.Generator().manual_seed(0)).tolist()
     batches = [order[i * args.batch_size:(i + 1) * args.batch_size] for i in range(args.steps)]
-    nets = {mode: copy.deepcopy(model) for mode in ("old", "new")}
-    opts = {mode: torch.optim.Adam([p for p in nets[mode].trainable_parameters()], lr=1e-4) for mode in nets}
+    optimizer = torch.optim.Adam(model.trainable_parameters(), lr=1e-4)
+    params = [p for p in model.trainable_parameters()]
     for idx in batches[:2]:  # fill the feature cache (cold cost is not the step's)
         b = collate_grasp_batch([datasets["old"][i] for i in idx])
         cache.visual(b["image"]), cache.text(b["instruction"])
     times = {"old": [], "new": []}
     worst = 0.0
     for k, idx in enumerate(batches):
+        # Both ways on the same weights, in alternating order; then one Adam step (timed once, added to both).
         grads = {}
         for mode in (("old", "new") if k % 2 == 0 else ("new", "old")):
-            net, opt = nets[mode], opts[mode]
             t0 = time.perf_counter()
             batch = collate_grasp_batch([datasets[mode][i] for i in idx])
             visual, text = cache.visual(batch["image"]), cache.text(batch["instruction"])
             targets = batch["maps"]
             pixels = targets["quality"][:, 0] > 0 if mode == "new" else None
-            total, _ = net.loss(net.forward_features(visual, text, pixels), targets)
-            opt.zero_grad(set_to_none=True)
+            total, _ = model.loss(model.forward_features(visual, text, pixels), targets)
+            optimizer.zero_grad(set_to_none=True)
             total.backward()
-            grads[mode] = (float(total), torch.cat([p.grad.flatten() for p in net.trainable_parameters()
-                                                    if p.grad is not None]))
-            opt.step()
             times[mode].append(time.perf_counter() - t0)
+            grads[mode] = (float(total.detach()), torch.cat([p.grad.flatten() for p in params if p.grad is not None]))
+        t0 = time.perf_counter()
+        optimizer.step()
+        step = time.perf_counter() - t0
+        times["old"][-1] += step
+        times["new"][-1] += step
         (lo, go), (ln, gn) = grads["old"], grads["new"]
-        worst = max(worst, abs(lo - ln) / max(abs(lo), 1e-12), float((go - gn).abs().max() / go.abs().max().clamp(min=1e-12)))
+        worst = max(worst, abs(lo - ln) / max(abs(lo), 1e-12),
+                    float((go - gn).abs().max() / go.abs().max().clamp(min=1e-12)))
     old, new = statistics.median(times["old"][1:]), statistics.median(times["new"][1:])
     print(f"\n| step (batch {args.batch_size}, cached features) | median s | samples/s |\n|---|---|---|")
     print(f"| old: dense angle targets, full angle map | {old:.3f} | {args.batch_size / old:.1f} |")
     print(f"| new: sparse targets, angle head at grasp pixels | {new:.3f} | {args.batch_size / new:.1f} |")
     print(f"speed-up {old / new:.2f}x over {len(batches)} alternating steps; largest relative difference of loss "
-          f"or gradient between the two (weights kept in step): {worst:.2e}")
+          f"or gradient between the two (same weights): {worst:.2e}")
 
 
 def success_per_split(args, data: Path) -> None:
