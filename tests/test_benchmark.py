@@ -148,6 +148,16 @@ def test_records_alone_continue_the_matrix_in_a_fresh_directory(first, tmp_path)
     assert again.stats == {"trained": [("tag", "scene")], "heads": ["scene"],
                            "evaluated": [("og+tag", "scene", t) for t in TEMPLATE_SETS]}
     assert (fresh / "perception.csv").read_text() == (out / "perception.csv").read_text()  # retrained alike
+    # a part-done cell whose run is elsewhere: retrained here and evaluated anew on both template sets
+    name = next(n for n in records(fresh) if n.startswith("graspclip__instance__"))
+    record = records(fresh)[name]
+    del record["evaluations"]["heldout"]
+    record["evaluations"]["train"]["seconds"] = -1.0  # a mark: it must not survive into the new record
+    (fresh / "records" / name).write_text(json.dumps(record))
+    again = run(tiny_config(data, fresh, cache=str(tmp_path / "cache"), qualitative=0))
+    assert again.stats["trained"] == [("graspclip", "instance")]
+    assert again.stats["evaluated"] == [("graspclip", "instance", t) for t in TEMPLATE_SETS]
+    assert records(fresh)[name]["evaluations"]["train"]["seconds"] >= 0
 
 
 def test_resume_redoes_only_what_is_missing_or_stale(first, tmp_path):
@@ -296,6 +306,10 @@ def test_report_only_command_needs_no_dataset(tmp_path, capsys):
     with open(tmp_path / "perception.csv", newline="") as f:
         assert list(csv.reader(f)) == [EXPECTED_COLUMNS]
     assert "manifest sha256 `—`" in (tmp_path / "perception.md").read_text()
+    (tmp_path / "perception.md").write_text("a report from before records")
+    assert main(["benchmark", "--report-only", "--out", str(tmp_path)]) == 1  # nothing to put in its place
+    assert "is left as it is" in capsys.readouterr().err
+    assert (tmp_path / "perception.md").read_text() == "a report from before records"
     assert main(["benchmark", "--data", str(tmp_path), "--manifest", "ab", "--out", str(tmp_path)]) == 1
     assert "--manifest only chooses among records" in capsys.readouterr().err
 

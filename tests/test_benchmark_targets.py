@@ -53,6 +53,8 @@ def test_targets_report_missing_methods_instead_of_guessing():
         met, _ = check(results(graspclip=90.0, tag=40.0, og_tag=60.0) + [result("cliport-s", 1.0, "instance")],
                        "scene", BASELINES)
         assert met is None
+        met, line = check(results(graspclip=90.0), "scene", ())  # --methods graspclip alone: nothing to beat
+        assert met is None and "every baseline missing" in line
 
 
 def test_ablation_order_full_above_fag_only_above_cog_only_fag_cog_below_both():

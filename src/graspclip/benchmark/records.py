@@ -86,10 +86,11 @@ def read_record(layout: Layout, method: str, split: str, settings: dict, manifes
 
 
 def add_evaluation(layout: Layout, *, method: str, split: str, network: str, settings: dict, manifest: str,
-                   dataset: str, training: dict, templates: str, evaluation: dict) -> Path:
-    """Write (method, split)'s record with ``evaluation`` for ``templates`` added; the training part refreshed."""
+                   dataset: str, training: dict, templates: str, evaluation: dict, new: bool = False) -> Path:
+    """Write (method, split)'s record with ``evaluation`` for ``templates`` added (to a record begun anew if
+    ``new``: the others were of another training); the training part refreshed."""
     key = settings_key(settings, manifest)
-    record = read_record(layout, method, split, settings, manifest) or {
+    record = (None if new else read_record(layout, method, split, settings, manifest)) or {
         "format": RECORD_FORMAT, "method": method, "split": SPLIT_LABELS[split], "network": network, "key": key,
         "settings": settings, "manifest_sha256": manifest, "dataset": dataset, "evaluations": {}}
     record["training"] = training

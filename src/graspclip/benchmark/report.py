@@ -251,4 +251,8 @@ def report_from_records(config: BenchmarkConfig, manifest: str | None = None) ->
             raise GraspclipError(f"--manifest {manifest} is not {config.data}'s ({chosen})")
     else:
         chosen = choose_manifest(scan(layout, config.result_settings()), manifest)
+    if not load_records(layout, config, chosen) and layout.report(MARKDOWN_FILE).is_file():
+        # e.g. a report made before records existed, or other settings asked by mistake: keep it
+        raise GraspclipError(f"no records in {layout.records} for these methods, splits and settings; "
+                             f"{layout.report(MARKDOWN_FILE)} is left as it is")
     return write_report(layout, config, chosen)

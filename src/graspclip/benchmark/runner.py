@@ -81,10 +81,13 @@ class Benchmark:
                 method = get_method(name)
                 todo = [t for t in cfg.templates if not self.stored(method.name, split, t)]
                 if todo:
+                    # A part-done record whose run is not here (another machine's) would mix two trainings'
+                    # numbers: the run trained now is evaluated on every template set, in a new record.
+                    anew = not self.finished(method.network, split)
                     model = self.network(method.network, split, networks)
                     predictor = self.predictor(method, model, split)
-                    for templates in todo:
-                        self.evaluate(method, predictor, model, split, templates)
+                    for i, templates in enumerate(cfg.templates if anew else todo):
+                        self.evaluate(method, predictor, model, split, templates, new_record=anew and i == 0)
         figure = write_qualitative(self)  # before the report, which shows it when it exists
         paths = write_report(self.layout, cfg, self.manifest)
         if figure is not None:
@@ -207,7 +210,7 @@ class Benchmark:
                             templates=templates, seed=EVAL_SEED, fit="letterbox",
                             with_masks=method.needs_masks or self._masks[split])
 
-    def evaluate(self, method: Method, predictor, model, split: str, templates: str) -> dict:
+    def evaluate(self, method: Method, predictor, model, split: str, templates: str, new_record: bool = False) -> dict:
         cfg = self.config
         t0 = time.perf_counter()
         report = evaluate(predictor, self.test_dataset(method, model, split, templates), split, "test", templates,
@@ -218,7 +221,7 @@ class Benchmark:
         training = training_summary(run_dir, method.network, trained_step(run_dir / FINAL_DIR))
         add_evaluation(self.layout, method=method.name, split=split, network=method.network,
                        settings=cfg.result_settings(), manifest=self.manifest, dataset=str(cfg.data),
-                       training=training, templates=templates, evaluation=evaluation)
+                       training=training, templates=templates, evaluation=evaluation, new=new_record)
         self.stats["evaluated"].append((method.name, split, templates))
         self.log(f"{method.name}, {SPLIT_LABELS[split]} split, {templates} templates: top-1 {report.success}, "
                  f"J@{report.top_k} {100 * report.j_at_k.rate:.1f}%")

@@ -38,7 +38,7 @@ def _separated(better: _Result, worse: _Result) -> bool:
 def _measured(results: Sequence[_Result], split: str, needed: Sequence[str]):
     """{method: result} on ``split``, and the line to print instead when some of ``needed`` is missing."""
     by_method = {r.method: r for r in results if r.split == split and r.success is not None}
-    missing = [m for m in needed if m not in by_method]
+    missing = [m for m in needed if m not in by_method] or ([] if len(needed) > 1 else ["every baseline"])
     return by_method, (f"{split}: not measured ({', '.join(missing)} missing)" if missing else None)
 
 
