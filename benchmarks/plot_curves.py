@@ -4,8 +4,9 @@
         control=training/runs/control csl+target=training/runs/csl-target
 
 Each NAME=RUN reads RUN/metrics.csv (the val_* rows the trainer writes) and RUN/config.json (batch
-size); samples seen = step x batch size, counted from the run's own start (a run fine-tuned from
-another model starts at 0). Drawn with Pillow, as the benchmark's chart is.
+size); samples seen = step x batch size from the run's own start, plus N with NAME=RUN+N (a run
+fine-tuned from another run: N = the samples that one saw). Drawn with Pillow, as the benchmark's
+chart is.
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ COLOURS = [(200, 40, 40), (40, 90, 200), (30, 150, 70), (170, 90, 20), (120, 50,
 PANELS = (("val_success", "validation top-1 success %"), ("val_wrong_object", "top-1 on a wrong object %"))
 
 
-def read_run(path: Path) -> list[dict]:
+def read_run(path: Path, offset: int = 0) -> list[dict]:
     batch = json.loads((path / "config.json").read_text())["batch_size"]
     rows = list(csv.DictReader(open(path / "metrics.csv", newline="")))
-    return [{"samples": int(r["step"]) * batch, **{k: float(r[k]) * 100 for k, _ in PANELS if r.get(k)}}
+    return [{"samples": offset + int(r["step"]) * batch, **{k: float(r[k]) * 100 for k, _ in PANELS if r.get(k)}}
             for r in rows if r.get("val_success")]
 
 
@@ -69,7 +70,8 @@ def main(argv=None) -> int:
     runs = {}
     for spec in args.runs:
         name, _, path = spec.partition("=")
-        runs[name] = read_run(Path(path or name))
+        path, _, offset = (path or name).partition("+")
+        runs[name] = read_run(Path(path), int(offset or 0))
     draw(runs).save(args.out)
     print(f"wrote {args.out}")
     return 0

@@ -1,31 +1,41 @@
 #!/usr/bin/env bash
-# Reproduce the shipped model (src/graspclip/assets/model): the exact commands that made it.
-# Runs on CPU; on the 2-core development machine it takes about 90 minutes (with a warm feature cache).
+# Reproduce the shipped model (src/graspclip/assets/model): the exact commands that made it, on CPU.
+# docs/training.md says why each choice is what it is. The runs live in training/ (committed: config,
+# inputs, metrics, last checkpoint, final model), so each command below resumes where a stopped run
+# stopped, also from a fresh clone; a finished run is skipped.
+#
+# Lineage: training/v1 is the model shipped before (8000 steps of batch 8 from scratch, one-hot angle
+# labels, the recipe of this script's first version); phase 1 continues it with circular smooth angle
+# labels and the auxiliary target-part head; phase 2 decays the learning rate.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
-DATA=${DATA:-data/main}
-RUN=${RUN:-runs/shipped}
-STEPS=${STEPS:-8000}
+PY=${PYTHON:-.venv/bin/python}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
+COMMON=(--data data/main --split scene --batch-size 8 --val-data data/val --eval-every 500 --eval-samples 300
+        --log-every 25 --checkpoint-every 250 --threads "${THREADS:-2}" --no-progress)
 
-# 1. The dataset: 1500 scenes at 320 px, seed 0 (resumes if interrupted).
-$G data generate --out "$DATA" --scenes 1500 --seed 0 --workers 2 --no-progress
-# 2. Train on the scene split's training side (the cpu preset, offline encoders, frozen).
-#    lr 3e-4 rather than the paper's 1e-4: the paper trains 500 epochs; we train ~2.1 epochs.
-#    (The shipped run was made with --out runs/shipped2 and --no-progress; neither changes the weights.)
-$G train --data "$DATA" --split scene --preset cpu --encoder offline --out "$RUN" \
-   --steps "$STEPS" --batch-size 8 --lr 3e-4 --seed 0 --no-eval --log-every 25 \
-   --checkpoint-every 250 --threads 1
-# 3. Ship the final weights (not a checkpoint picked on the test set).
+# 1. Data: training (seed 0), validation for every choice (seed 1), a fresh seed read once for the report.
+$G data generate --out data/main --scenes 1500 --seed 0 --workers 2 --no-progress
+$G data generate --out data/val --scenes 200 --seed 1 --workers 2 --no-progress
+$G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-progress
+# 2. Phase 1: continue v1 at its learning rate with smooth labels and the target head; stopped at
+#    step 1524, where validation had been flat for 500 steps (docs/training.md).
+$G train --init training/v1 --out training/phase1 --steps 1524 --lr 3e-4 --seed 0 \
+   --model-option angle_label_sigma=2 --model-option target_weight=1 "${COMMON[@]}"
+# 3. Phase 2: cosine decay from 3e-4 to 0 over 4000 steps (a new sample order: seed 1), decoded as the
+#    preset decodes today (jaw height of the labels, angle smoothing).
+$G train --init training/phase1/final --out training/phase2 --steps 4000 --lr 3e-4 --lr-schedule cosine \
+   --schedule-steps 4000 --warmup-steps 100 --seed 1 --model-option decoding=preset "${COMMON[@]}"
+# 4. Ship phase 2's final weights (chosen over its best on data/val: docs/training.md).
 mkdir -p src/graspclip/assets/model
-cp "$RUN"/final/config.json "$RUN"/final/model.safetensors src/graspclip/assets/model/
-cp "$RUN"/metrics.csv src/graspclip/assets/model/training_log.csv
-# 4. Evaluate on the scene split's test side (seen and held-out templates).
-$G eval --model src/graspclip/assets/model --data "$DATA" --split scene --limit 1000 --json \
-   > src/graspclip/assets/model/eval_scene.json
-$G eval --model src/graspclip/assets/model --data "$DATA" --split scene --limit 1000 --templates heldout --json \
-   > src/graspclip/assets/model/eval_scene_heldout.json
-# 5. Does it listen? Own vs another instruction of the same scene, and the two probes on fresh scenes.
-.venv/bin/python benchmarks/bench_language_gain.py --data "$DATA" --samples 400
-.venv/bin/python benchmarks/bench_language.py --cases 60
+cp training/phase2/final/config.json training/phase2/final/model.safetensors src/graspclip/assets/model/
+cp training/phase2/metrics.csv src/graspclip/assets/model/training_log.csv
+# 5. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+$G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
+   > src/graspclip/assets/model/eval_fresh_scene.json
+$G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
+   > src/graspclip/assets/model/eval_fresh_scene_heldout.json
+# 6. Does it listen? The two probes on fresh scenes, and its speed.
+$PY benchmarks/bench_language.py --cases 60
+$PY benchmarks/bench_predict.py --threads 1 --model src/graspclip/assets/model
