@@ -21,6 +21,8 @@ from graspclip.data.reader import DatasetReader  # noqa: E402
 from test_annotate_api import running_server  # noqa: E402
 from test_import_sources import make_ocid_vlg  # noqa: E402
 
+pytestmark = pytest.mark.slow  # headless Chromium, ~5 s
+
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
 TIMEOUT_MS = 10_000

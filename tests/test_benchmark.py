@@ -28,6 +28,8 @@ from graspclip.models.encoders import FrozenEncoder
 from test_data_helpers import reference_dataset
 from helpers.train import INPUT, TinyText, TinyVisual, single_thread
 
+pytestmark = pytest.mark.slow  # most tests read one full tiny benchmark (every method and split), ~14 s
+
 FAILURE_COLUMNS = ["no_prediction", "off_object", "wrong_object", "wrong_part", "rectangle_angle",
                    "rectangle_offset", "unknown"]
 EXPECTED_COLUMNS = ["method", "split", "n", "success", "ci_low", "ci_high", "j5", *FAILURE_COLUMNS]

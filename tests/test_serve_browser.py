@@ -17,7 +17,8 @@ pytest.importorskip("fastapi")
 from graspclip.serve.app import create_app  # noqa: E402
 from helpers.serve import EXAMPLES, GIF, example, post_form, serving, tiny_models  # noqa: E402
 
-pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
+pytestmark = [pytest.mark.usefixtures("one_torch_thread"),  # conftest.py
+              pytest.mark.slow]  # headless Chromium, ~10 s
 
 TIMEOUT_MS = 20_000
 BEST = (230, 30, 30)  # graspclip.viz.BEST_COLOR
