@@ -183,7 +183,7 @@ class GraspMapCodec:
         if self.angle_sigma <= 0:
             return int(np.argmax(scores))
         p = 1.0 / (1.0 + np.exp(-scores)) if logits else scores
-        return int(np.argmax(_circular_kernel(self.num_bins, self.angle_sigma) @ p))
+        return int(np.argmax(circular_kernel(self.num_bins, self.angle_sigma) @ p))
 
     def _peak_centre(self, q: np.ndarray, r: int, c: int, scale: float) -> tuple[float, float]:
         """Sub-pixel centre of a peak: the quality-weighted centroid of its blob.
@@ -206,7 +206,9 @@ class GraspMapCodec:
 
 
 @functools.lru_cache(maxsize=8)
-def _circular_kernel(num_bins: int, sigma: float) -> np.ndarray:
+def circular_kernel(num_bins: int, sigma: float) -> np.ndarray:
+    """(num_bins, num_bins) Gaussian over the circular bin distance (angles wrap at pi), peak 1:
+    angle smoothing in decoding here, smooth angle labels in the loss."""
     k = np.arange(num_bins)
     d = np.abs(k[:, None] - k[None, :])
     d = np.minimum(d, num_bins - d)

@@ -182,9 +182,9 @@ class GraspDataset(Dataset):
             angle = "angle_index" if self.sparse_angle else "angle"
             item["maps"][angle] = torch.from_numpy(maps[angle])
             if self.target_mask:
-                from .regions import target_regions
+                from .regions import target_part_mask
 
-                _, parts = target_regions(labels[0], labels[1], sample.meta, self.reader.ontology)
+                parts = target_part_mask(labels[0], labels[1], sample.meta, self.reader.ontology)
                 share = _resize(parts.astype(np.float32), self.map_size, nearest=False)
                 item["maps"]["target"] = torch.from_numpy(np.clip(share, 0.0, 1.0))[None]
         if self.with_masks:
@@ -213,14 +213,13 @@ def collate_grasp_batch(items: Sequence[dict]) -> dict:
     if "maps" in items[0]:
         batch["maps"] = {k: torch.stack([it["maps"][k] for it in items]) for k in items[0]["maps"]
                          if k != "angle_index"}
-        if "angle_index" in items[0]["maps"]:  # flat indices over the whole batch: offset per sample
+        if "angle_index" in items[0]["maps"]:  # (pixel, bin) rows: pixels offset per sample
             _, h, w = items[0]["maps"]["quality"].shape
             batch["maps"]["angle_index"] = _batch_angle_index([it["maps"]["angle_index"] for it in items], h * w)
     for key in ("instance", "part", "depth"):
         if key in items[0]:
             batch[key] = torch.stack([it[key] for it in items])
     return batch
-
 
 
 def _batch_angle_index(per_sample: Sequence[torch.Tensor], pixels: int) -> torch.Tensor:

@@ -17,18 +17,17 @@ def needed_parts(ontology, category: str, task: str | None) -> tuple[str, ...] |
     return ontology.affordance(category, task) or None
 
 
-def target_regions(instance: np.ndarray, part: np.ndarray, meta: dict, ontology) -> tuple[np.ndarray, np.ndarray]:
-    """(on a target object, on a part of a target that the task needs), both (H, W) bool."""
-    objects = np.zeros(instance.shape, bool)
+def target_part_mask(instance: np.ndarray, part: np.ndarray, meta: dict, ontology) -> np.ndarray:
+    """(H, W) bool: on a target of the instruction, on a part its task needs (any part of it when
+    the task names none)."""
     parts = np.zeros(instance.shape, bool)
     names = ontology.parts if ontology is not None else ()
     for t in meta.get("targets", []):
         on = instance == int(t["index"])
-        objects |= on
         needed = needed_parts(ontology, t["category"], meta.get("task"))
         if needed is None:
             parts |= on
         else:
             ids = [names.index(p) for p in needed if p in names]
             parts |= on & np.isin(part, ids)
-    return objects, parts
+    return parts

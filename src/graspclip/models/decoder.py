@@ -18,6 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..maps import circular_kernel
 from .fusion import group_norm
 
 HEADS = ("quality", "angle", "width")
@@ -87,14 +88,11 @@ class GraspDecoder(nn.Module):
 
 
 def circular_label_kernel(num_bins: int, sigma: float) -> torch.Tensor | None:
-    """(num_bins, num_bins) Gaussian over the circular bin distance (angles wrap at pi), peak 1;
-    None for sigma 0 (one-hot labels, the paper's)."""
+    """Circular smooth labels: the codec's circular kernel (peak 1) as a tensor; None for sigma 0
+    (one-hot labels, the paper's)."""
     if sigma <= 0:
         return None
-    k = torch.arange(num_bins, dtype=torch.float32)
-    d = (k[:, None] - k[None, :]).abs()
-    d = torch.minimum(d, num_bins - d)
-    return torch.exp(-0.5 * (d / sigma) ** 2)
+    return torch.from_numpy(circular_kernel(num_bins, sigma)).float()
 
 
 def angle_rows_target(targets: dict[str, torch.Tensor], grasp: torch.Tensor, num_bins: int) -> torch.Tensor:
@@ -131,7 +129,7 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     which one-hot BCE does not say; where several grasps overlap, the labels' maximum.
 
     Target: BCE over every pixel against the mask of the parts the instruction means
-    (:func:`graspclip.data.regions.target_regions`), a dense which-object-and-part signal.
+    (:func:`graspclip.data.regions.target_part_mask`), a dense which-object-and-part signal.
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)

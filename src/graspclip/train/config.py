@@ -20,6 +20,7 @@ the weights, so a resume with another ratio is refused.
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -120,8 +121,11 @@ class TrainConfig:
             problem = _split_problem(self.mix_data, self.mix_split, "--mix-data", "--mix-split")
             if problem:
                 fail(problem)
-        if self.val_data and not (Path(self.val_data) / "manifest.json").is_file():
-            fail(f"--val-data {self.val_data} is not a dataset (no manifest.json)")
+        if self.val_data:
+            from ..data.format import MANIFEST
+
+            if not (Path(self.val_data) / MANIFEST).is_file():
+                fail(f"--val-data {self.val_data} is not a dataset (no {MANIFEST})")
         if self.lr_schedule not in LR_SCHEDULES:
             fail(f"unknown lr_schedule {self.lr_schedule!r}; choose one of {', '.join(LR_SCHEDULES)}")
         if self.lr_schedule == "cosine" and not (isinstance(self.schedule_steps, int) and self.schedule_steps > 0):
@@ -168,8 +172,6 @@ class TrainConfig:
 
     def lr_factor(self, step: int) -> float:
         """The learning rate of optimizer step ``step`` (0-based) relative to ``lr``."""
-        import math
-
         warm = min(1.0, (step + 1) / self.warmup_steps) if self.warmup_steps else 1.0
         if self.lr_schedule == "constant":
             return warm
@@ -181,11 +183,12 @@ class TrainConfig:
             return self.steps
         return (self.epochs or PAPER_EPOCHS) * steps_per_epoch
 
-    def resume_mismatches(self, saved: "TrainConfig") -> list[str]:
-        """Fields that differ from the interrupted run's and would change its weights."""
+    def resume_mismatches(self, saved: "TrainConfig", same_content: frozenset[str] = frozenset()) -> list[str]:
+        """Fields that differ from the interrupted run's and would change its weights; ``same_content``:
+        path fields whose text differs but whose content is the run's (``train.inputs.moved_fields``)."""
         mine, theirs = self.to_dict(), saved.to_dict()
         return [f"{k}: run has {theirs[k]!r}, now {mine[k]!r}" for k in mine
-                if k not in RUNTIME_FIELDS and mine[k] != theirs[k]]
+                if k not in RUNTIME_FIELDS and k not in same_content and mine[k] != theirs[k]]
 
     # ---- JSON / YAML ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

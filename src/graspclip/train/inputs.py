@@ -12,6 +12,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..data.format import MANIFEST
 from ..fileio import write_json_atomic
 
 INPUTS_FILE = "inputs.json"
@@ -24,7 +25,7 @@ def fingerprint(field: str, path: str | None) -> str | None:
     """The content hash of a run input, or None when it is not given or cannot be read."""
     if not path:
         return None
-    names = MODEL_FILES if field in MODEL_FIELDS else ("manifest.json",)
+    names = MODEL_FILES if field in MODEL_FIELDS else (MANIFEST,)
     h = hashlib.sha256()
     try:
         for name in names:

@@ -205,7 +205,7 @@ class Trainer:
         if path.is_file():
             saved = TrainConfig.load(path)
             moved = inputs.moved_fields(run_dir, cfg, saved)  # same data / init under another path
-            problems = [p for p in cfg.resume_mismatches(saved) if p.split(":")[0] not in moved]
+            problems = cfg.resume_mismatches(saved, same_content=frozenset(moved))
             problems += inputs.changed_fields(run_dir, cfg)
             if problems:
                 raise GraspclipError(f"{run_dir} holds a run with a different config, so it cannot be resumed "
