@@ -2,6 +2,7 @@
 
     python benchmarks/bench_predict.py                 # cpu preset, offline encoder, 640x480 image
     python benchmarks/bench_predict.py --model DIR     # a saved model instead
+    python benchmarks/bench_predict.py --model A B     # two models side by side, interleaved
     python benchmarks/bench_predict.py --preset paper --repeats 10
 
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
@@ -47,7 +48,8 @@ def timed(fn, repeats: int) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", help="a save_pretrained directory (default: a fresh model)")
+    parser.add_argument("--model", nargs="+", help="save_pretrained directories (default: a fresh model); "
+                        "several are timed in turns, row by row, so machine load hits them alike")
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--encoder", default="offline")
     parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
@@ -61,11 +63,41 @@ def main() -> None:
 
     torch.manual_seed(0)
     if args.model:
-        model = GraspCLIP.from_pretrained(args.model)
+        models = {path: GraspCLIP.from_pretrained(path) for path in args.model}
     else:  # latency does not depend on the weights' values
-        model = GraspCLIP(ModelConfig.from_preset(args.preset, encoder=args.encoder)).eval()
+        models = {"fresh": GraspCLIP(ModelConfig.from_preset(args.preset, encoder=args.encoder)).eval()}
     w, h = (int(v) for v in args.image_size.lower().split("x"))
     image = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
+
+    with torch.inference_mode():
+        rows = {name: model_rows(model, image) for name, model in models.items()}
+        results = {name: {} for name in models}
+        for row in next(iter(rows.values())):  # one row for every model before the next row
+            for name in models:
+                results[name][row] = timed(rows[name][row], args.repeats)
+
+    print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
+          f"{os.cpu_count()} CPUs | torch {torch.__version__}, {torch.get_num_threads()} threads | "
+          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    for name, model in models.items():
+        cfg = model.config
+        print(f"model {name}: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, "
+              f"input {cfg.input_size} px, maps {cfg.map_size} px")
+    print(f"image {w}x{h}; {args.repeats} repeats after {WARMUP} warm-up; median ms (p90 ms) per model")
+    print(f"{'':20s} " + " ".join(f"{name[-24:]:>24s}" for name in models) + f" {'target':>8s}")
+    for row in next(iter(results.values())):
+        cells = []
+        for name in models:
+            median, p90 = results[name][row]
+            target = TARGETS_MS.get(row)
+            mark = "" if target is None else (" ok" if median <= target else " MISSED")
+            cells.append(f"{f'{median:.1f} ({p90:.1f}){mark}':>24s}")
+        target = TARGETS_MS.get(row)
+        print(f"{row:20s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
+
+
+def model_rows(model, image) -> dict:
+    """The timed calls of one model, by row name."""
     encoding = model.encode_image(image)
 
     def uncached(fn):
@@ -74,36 +106,22 @@ def main() -> None:
             fn()
         return run
 
-    with torch.inference_mode():
-        visual, text = encoding.visual, model.encode_text([INSTRUCTION])
-        v_fag = model.fusion(visual, text)["v_fag"]
-        out = model.decoder(v_fag)
-        q = torch.sigmoid(out["quality"][0, 0]).numpy()
-        a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
-        size = (model.config.input_size, model.config.input_size)
-        rows = {
-            "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
-            "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
-            "  preprocess": lambda: model.preprocess(image),
-            "  encode_image": lambda: model.encode_image(image),
-            "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),
-            "  fusion": lambda: model.fusion(visual, text),
-            "  decoder": lambda: model.decoder(v_fag),
-            "  codec.decode": lambda: model.codec.decode(q, a, wm, size, 1),
-        }
-        results = {name: timed(fn, args.repeats) for name, fn in rows.items()}
-
-    cfg = model.config
-    print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
-          f"{os.cpu_count()} CPUs | torch {torch.__version__}, {torch.get_num_threads()} threads | "
-          f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    print(f"model: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, input {cfg.input_size} px, "
-          f"maps {cfg.map_size} px; image {w}x{h}; {args.repeats} repeats after {WARMUP} warm-up")
-    print(f"{'':20s} {'median ms':>10s} {'p90 ms':>8s} {'target':>8s}")
-    for name, (median, p90) in results.items():
-        target = TARGETS_MS.get(name)
-        verdict = "" if target is None else f"<= {target:.0f} {'ok' if median <= target else 'MISSED'}"
-        print(f"{name:20s} {median:10.1f} {p90:8.1f}   {verdict}")
+    visual, text = encoding.visual, model.encode_text([INSTRUCTION])
+    v_fag = model.fusion(visual, text)["v_fag"]
+    out = model.decoder(v_fag)
+    q = torch.sigmoid(out["quality"][0, 0]).numpy()
+    a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
+    size = (model.config.input_size, model.config.input_size)
+    return {
+        "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
+        "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
+        "  preprocess": lambda: model.preprocess(image),
+        "  encode_image": lambda: model.encode_image(image),
+        "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),
+        "  fusion": lambda: model.fusion(visual, text),
+        "  decoder": lambda: model.decoder(v_fag),
+        "  codec.decode": lambda: model.codec.decode(q, a, wm, size, 1),
+    }
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@
 #
 # Lineage: training/v1 is the model shipped before (8000 steps of batch 8 from scratch, one-hot angle
 # labels, the recipe of this script's first version); phase 1 continues it with circular smooth angle
-# labels and the auxiliary target-part head; phase 2 decays the learning rate.
+# labels and the auxiliary target-part head; phase 2 decays the learning rate; phase 3 (Study 5) feeds
+# the same network 320-px images instead of 224 and continues it at that size.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -26,7 +27,7 @@ $G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-prog
 train_phase() {  # OUT, then the train options
   local out=$1; shift
   if [ -d "$out/final" ]; then echo "$out: finished (kept in git), not retrained"; return; fi
-  $G train --out "$out" "$@" "${COMMON[@]}"
+  $G train --out "$out" "${COMMON[@]}" "$@"  # a phase's own options override the common ones
 }
 # 2. Phase 1: continue v1 at its learning rate with smooth labels and the target head; stopped at
 #    step 1524, where validation had been flat for 500 steps (docs/training.md).
@@ -36,16 +37,20 @@ train_phase training/phase1 --init training/v1 --steps 1524 --lr 3e-4 --seed 0 \
 #    preset decodes today (jaw height of the labels, angle smoothing).
 train_phase training/phase2 --init training/phase1/final --steps 4000 --lr 3e-4 --lr-schedule cosine \
    --schedule-steps 4000 --warmup-steps 100 --seed 1 --model-option decoding=preset
-# 4. Ship phase 2's final weights (chosen on data/val over its best, and over a further decay on the
-#    dense labels, training/study4-dense: docs/training.md).
+# 4. Phase 3 (Study 5): 320-px input, cosine 1e-4 -> 0 over 3000 steps, on the dense labels of
+#    today's generator (so this phase retrains exactly from a fresh clone); validated on 600 samples.
+train_phase training/study5-320 --init training/phase2/final --steps 3000 --lr 1e-4 --lr-schedule cosine \
+   --schedule-steps 3000 --warmup-steps 100 --seed 2 --model-option input_size=320 --eval-samples 600 --threads 1
+# 5. Ship phase 3's best validation checkpoint (step 2500: 77.0 % on data/val, against 75.8 % at
+#    its final step 3000; docs/training.md, Study 5).
 mkdir -p src/graspclip/assets/model
-cp training/phase2/final/config.json training/phase2/final/model.safetensors src/graspclip/assets/model/
-cp training/phase2/metrics.csv src/graspclip/assets/model/training_log.csv
-# 5. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study5-320/best/config.json training/study5-320/best/model.safetensors src/graspclip/assets/model/
+cp training/study5-320/metrics.csv src/graspclip/assets/model/training_log.csv
+# 6. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 6. Does it listen? The two probes on fresh scenes, and its speed.
+# 7. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
-$PY benchmarks/bench_predict.py --threads 1 --model src/graspclip/assets/model
+$PY benchmarks/bench_predict.py --threads 1 --model training/phase2/final src/graspclip/assets/model  # beside the 224-px one

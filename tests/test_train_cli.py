@@ -57,6 +57,13 @@ def test_train_then_eval_from_the_command_line(ref, tmp_path, tiny_models, capsy
     assert report["side"] == "test" and report["n"] == int(rows[-1]["val_n"])
     assert set(report["breakdown"]) >= {"kind", "task"}
 
+    size = json.loads((run_dir / "final" / "config.json").read_text())["input_size"]
+    assert main(["eval", "--model", str(run_dir / "final"), "--data", str(ref), "--split", "scene", "--json",
+                 "--cache", str(cache), "--input-size", str(2 * size)]) == 0  # the same network fed larger images
+    assert json.loads(capsys.readouterr().out)["n"] == report["n"]
+    assert main(["eval", "--model", str(run_dir / "final"), "--data", str(ref), "--input-size", "33"]) == 1
+    assert "input_size must be a positive multiple of 32, got 33" in capsys.readouterr().err
+
 
 def test_evaluate_reads_a_dataset_directory_in_the_models_frame(ref):
     model = tiny_model(cls=GraspCLIP)

@@ -1,6 +1,6 @@
 """`graspclip eval`: Evaluate a model on a dataset split with the grasp success metric.
 
-    graspclip eval --model RUN/best --data DIR --split scene [--templates heldout] [--json]
+    graspclip eval --model RUN/best --data DIR --split scene [--templates heldout] [--input-size PX] [--json]
 
 Top-1 success (angle within 30 deg, Jaccard > 0.25 with some ground-truth grasp) and J@k, each
 with a 95 % Wilson interval, and per kind / task / category. The test side unless ``--side train``
@@ -41,6 +41,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cache", metavar="DIR", help="feature cache directory (default ~/.cache/graspclip/features)")
     parser.add_argument("--no-cache", dest="use_cache", action="store_false", help="do not cache encoder features")
     parser.add_argument("--device", choices=DEVICES, default=DEVICES[0])
+    parser.add_argument("--input-size", dest="input_size", type=int, metavar="PX",
+                        help="feed the model PX-pixel images instead of its own size (the network is unchanged; "
+                             "maps and pixel lengths follow: ModelConfig.resized)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
@@ -58,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         raise GraspclipError(f"--limit must be >= 1, got {args.limit}")
     check_saved_model(args.model)  # a bad model directory is named before the slow load
     model = GraspCLIP.from_pretrained(args.model).to(pick_device(args.device))
+    if args.input_size is not None:
+        model.set_training_options(input_size=args.input_size)  # a bad size is a GraspclipError naming it
     features = FeatureCache(model, args.cache) if args.use_cache else None
     report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,
                       seed=args.seed, batch_size=args.batch_size, max_samples=args.limit, features=features,
