@@ -108,6 +108,25 @@ def test_encoders_are_frozen_and_stay_in_eval(offline):
     assert not v.high.requires_grad and not offline.encode_text(["a mug"]).tokens.requires_grad
 
 
+def test_inference_form_gives_the_plain_features_and_keeps_the_state(offline):
+    from graspclip.train.cache import weights_fingerprint
+
+    state, fingerprint = offline.state_dict(), weights_fingerprint(offline)
+    images = torch.rand(2, 3, 320, 320, generator=torch.Generator().manual_seed(0))
+    plain = offline.encode_visual(images)
+    fast = offline.encode_visual(images, fast=True)
+    for name in ("low", "mid", "high"):
+        a, b = getattr(plain, name), getattr(fast, name)
+        assert b.is_contiguous()  # the ordinary layout, whatever the inference form computes in
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-4)
+    form = offline._inference_visual()
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in form.modules())  # all folded
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in offline.visual.modules())  # the plain one untouched
+    # Not a submodule: the saved state and the feature cache's key see only the plain backbone.
+    assert offline.state_dict().keys() == state.keys() and weights_fingerprint(offline) == fingerprint
+    assert offline._inference_visual() is form  # built once
+
+
 def test_random_encoder_is_seeded_and_untrained(offline):
     a, b, c = create_encoder("random", seed=0), create_encoder("random", seed=0), create_encoder("random", seed=1)
     x = torch.rand(1, 3, 64, 64)

@@ -163,6 +163,18 @@ def test_top_k_maps_encoding_and_batch_agree(model):
     assert same_grasps(batch[2], model.predict(other, "a knife", top_k=3))
 
 
+def test_predict_path_gives_the_plain_maps(model):
+    """encode_image / predict run the encoder's inference form (BatchNorm folded, channels-last);
+    its maps must be the plain network's within float rounding."""
+    tensor, _ = model.preprocess(photo(200, 150, seed=3))
+    text = model.encode_text(["pick up the mug"])
+    with torch.inference_mode():
+        plain = model.forward_features(model.encode_visual(tensor[None]), text)
+        fast = model.forward_features(model.encode_image(photo(200, 150, seed=3)).visual, text)
+    for head in ("quality", "angle", "width"):
+        assert (fast[head] - plain[head]).abs().max() < 1e-4
+
+
 # ---- learning ---------------------------------------------------------------------------------
 OVERFIT_SIZE = 128  # the cpu architecture on a smaller input keeps this test within seconds
 OVERFIT_LR = 3e-3

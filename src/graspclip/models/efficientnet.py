@@ -9,6 +9,8 @@ trained with (timm's ``efficientnet_lite0`` gives different logits).
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
 
@@ -81,8 +83,28 @@ class EfficientNetLite0(nn.Module):
         self.channels = tuple(self.body.feature_info.channels())
         self.register_buffer("mean", torch.full((1, 3, 1, 1), INPUT_MEAN), persistent=False)
         self.register_buffer("std", torch.full((1, 3, 1, 1), INPUT_STD), persistent=False)
+        self.channels_last = False  # the inference form's activation layout (see for_inference)
+
+    def for_inference(self) -> "EfficientNetLite0":
+        """A copy for frozen inference: BatchNorm folded into the convs and channels-last layout.
+
+        Why: at one thread the depthwise convs are memory-bound; channels-last spares oneDNN a
+        reorder of every activation, and folding spares a pass per BN (measured at 320 px, one
+        thread: 57 ms -> 40 ms channels-last). Same features within float rounding, returned in
+        the ordinary (contiguous) layout. The original keeps its state dict, which the feature
+        cache's key fingerprints.
+        """
+        from .runtime import fold_batchnorm
+
+        fast = copy.deepcopy(self).eval()
+        fold_batchnorm(fast.body)
+        fast.channels_last = True
+        return fast.to(memory_format=torch.channels_last)
 
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""
-        low, mid, high = self.body((images - self.mean) / self.std)
+        x = (images - self.mean) / self.std
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        low, mid, high = (f.contiguous() for f in self.body(x))
         return VisualFeatures(low=low, mid=mid, high=high)

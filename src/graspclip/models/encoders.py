@@ -57,10 +57,25 @@ class FrozenEncoder(nn.Module):
         return super().train(False)  # frozen means frozen, whatever the parent asks
 
     @torch.no_grad()
-    def encode_visual(self, images: torch.Tensor) -> VisualFeatures:
+    def encode_visual(self, images: torch.Tensor, fast: bool = False) -> VisualFeatures:
+        """``fast``: through the backbone's inference form (its ``for_inference()``, if it has one:
+        e.g. BatchNorm folded), built on first use; the same features within float rounding.
+        Prediction asks for it; training and the feature cache do not, so cached features and
+        their keys stay those of the plain backbone."""
         if images.ndim != 4 or images.shape[1] != 3:
             raise GraspclipError(f"images must be (B, 3, H, W), got {tuple(images.shape)}")
-        return self.visual(images)
+        return (self._inference_visual() if fast else self.visual)(images)
+
+    def _inference_visual(self) -> nn.Module:
+        # Kept outside the module tree (not a submodule): state_dict, parameters() and the cache's
+        # fingerprint see only the plain backbone. Rebuilt when the backbone moved (.to(...)).
+        param = next(self.visual.parameters(), None)
+        where = None if param is None else (param.device, param.dtype)
+        built = self.__dict__.get("_inference_form")
+        if built is None or built[0] != where:
+            make = getattr(self.visual, "for_inference", None)
+            built = self.__dict__["_inference_form"] = (where, make() if make is not None else self.visual)
+        return built[1]
 
     @torch.no_grad()
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:

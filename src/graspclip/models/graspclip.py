@@ -121,9 +121,11 @@ class GraspCLIP(nn.Module):
         return {k: v for k, v in self.state_dict().items() if not k.startswith(ENCODER_PREFIX)}
 
     # ---- encoders -------------------------------------------------------------------------
-    def encode_visual(self, images: torch.Tensor) -> VisualFeatures:
-        """``images`` (B, 3, H, W) in [0, 1] -> frozen visual features (no gradient)."""
-        return self.encoder.encode_visual(images.to(self.device))
+    def encode_visual(self, images: torch.Tensor, fast: bool = False) -> VisualFeatures:
+        """``images`` (B, 3, H, W) in [0, 1] -> frozen visual features (no gradient). ``fast``: the
+        encoder's inference form (``FrozenEncoder.encode_visual``), as ``encode_image`` and
+        ``predict`` use; training's features come from the plain form."""
+        return self.encoder.encode_visual(images.to(self.device), fast=fast)
 
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
@@ -197,7 +199,7 @@ class GraspCLIP(nn.Module):
     @torch.inference_mode()
     def encode_image(self, image) -> ImageEncoding:
         tensor, transform = self.preprocess(image)
-        return ImageEncoding(self.encode_visual(tensor[None]), transform)
+        return ImageEncoding(self.encode_visual(tensor[None], fast=True), transform)
 
     def _encode_images(self, images: Sequence) -> list[ImageEncoding]:
         """ImageEncodings for a mix of images and encodings; the images go through the encoder as one batch."""
@@ -205,7 +207,7 @@ class GraspCLIP(nn.Module):
         out = list(images)
         if raw:
             tensors, transforms = zip(*(self.preprocess(images[i]) for i in raw))
-            visual = self.encode_visual(torch.stack(tensors))
+            visual = self.encode_visual(torch.stack(tensors), fast=True)
             for row, (i, transform) in enumerate(zip(raw, transforms)):
                 out[i] = ImageEncoding(visual[row], transform)
         for enc in out:

@@ -1,10 +1,13 @@
-"""Process-wide numeric settings for fast CPU inference and training."""
+"""Process-wide numeric settings for fast CPU inference and training, and the rewrite of a frozen
+network into its faster inference form (``fold_batchnorm``)."""
 
 from __future__ import annotations
 
 import contextlib
 
 import torch
+from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 _SUBNORMAL = 1e-39  # below float32's smallest normal (1.18e-38)
 
@@ -35,3 +38,25 @@ def flushed_denormals():
         yield
     finally:
         torch.set_flush_denormal(before)
+
+
+def fold_batchnorm(module: nn.Module) -> int:
+    """Fold every eval-mode BatchNorm2d into the Conv2d just before it (in place); returns how many.
+
+    A frozen BatchNorm is a per-channel affine map, so conv -> BN equals one conv with scaled
+    weights and a bias: one pass over the activations instead of two (same outputs within float
+    rounding). "Just before" means the previous child of the same parent, which is the data flow
+    in timm's EfficientNet blocks (conv_pw, bn1, conv_dw, bn2, ...). timm's BatchNormAct2d (BN,
+    dropout, activation in one module) keeps its dropout and activation.
+    """
+    folded = 0
+    for parent in list(module.modules()):
+        children = list(parent.named_children())
+        for (conv_name, conv), (bn_name, bn) in zip(children, children[1:]):
+            if not (isinstance(conv, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d)) or bn.training:
+                continue
+            setattr(parent, conv_name, fuse_conv_bn_eval(conv, bn))
+            rest = [m for m in (getattr(bn, "drop", None), getattr(bn, "act", None)) if m is not None]
+            setattr(parent, bn_name, nn.Sequential(*rest) if rest else nn.Identity())
+            folded += 1
+    return folded
