@@ -2,26 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
+from helpers.scripts import load_script
 
 from graspclip.inference import letterbox
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest.py
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "probe_features.py"
-
 
 @pytest.fixture(scope="module")
 def pf():
-    spec = importlib.util.spec_from_file_location("probe_features", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/probe_features.py")
 
 
 def test_pooling_weights_cells_by_the_share_of_the_mask_on_them(pf):

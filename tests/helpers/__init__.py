@@ -6,4 +6,5 @@
 * ``helpers.models``: the offline encoder loaded once per session, ``one_thread``, synthetic block scenes.
 * ``helpers.serve``: one small seeded model per run, a server on a free loopback port, request builders.
 * ``helpers.train``: a tiny encoder and fake dataset for the training and evaluation tests.
+* ``helpers.scripts``: a repository script (benchmarks/, examples/) loaded as a module.
 """
