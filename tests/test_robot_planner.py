@@ -136,3 +136,25 @@ def test_a_neighbour_lying_over_the_rim_is_an_obstacle_not_the_part():
     assert not result.ok
     assert result.limit == "an obstacle under a finger" and "tops out at 80 mm" in result.reason
     assert result.blocker is not None and result.blocker[2] > 0.085  # the bar, not the rim
+
+
+# A kettle-like body (150 mm tall) and a 20 mm bar across its top, seen 250 mm up: a handle arching
+# over the body, 20 mm thick (its underside, 230 mm up, is hidden from the camera). Off the optical
+# axis, so the grasp centre's viewing ray slants along the closing axis.
+BODY = (0.06, 0.16, -0.05, 0.05, 0.15)
+RAISED_BAR = (0.10, 0.12, -0.05, 0.05, 0.25)
+
+
+def test_the_pads_close_on_a_bar_raised_over_a_body():
+    # Taken to reach down to the table, the bar's mid-height would be 125 mm: the palm (over the
+    # bar) stops the fingertips at 173 mm and the pads close on air under the bar. Raised over the
+    # body by more than its 20 mm width, it is taken to be as thick as it is wide.
+    calib = _calib()
+    result = plan_grasp(_grasp(calib, np.array([0.11, 0.0, 0.24]), 0.0, 0.03),
+                        DepthScene(_scene([BODY, RAISED_BAR]), calib))
+    assert result.ok, result.reason
+    plan = result.plan
+    assert plan.top_z == pytest.approx(0.25, abs=2e-3)
+    assert plan.fingertip_z < 0.23 and plan.fingertip_z + SPEC.pad_length > 0.25  # the pads span the bar
+    assert plan.fingertip_z + SPEC.pad_length / 2 == pytest.approx(0.24, abs=3e-3)  # centred on it
+    assert plan.pose.position[0] == pytest.approx(0.11, abs=1e-3)  # on the bar seen at the centre

@@ -3,7 +3,8 @@
 The camera's depth image, back-projected into the robot frame, is the planner's whole world
 model (as on a real robot: it sees top surfaces only). For a grasp (centre, yaw, opening) it
 puts the pads' centre at the mid-height of the part between the jaws (from its seen top down to
-the table), raised as far as needed so that
+the table or, for a bar raised over something else, down by its own width: :func:`part_bottom`),
+raised as far as needed so that
 
 * neither finger's footprint (finger thickness x pad width, just outside the opening) lands on
   anything standing higher than the fingertips,
@@ -129,6 +130,7 @@ class GripperFrame:
             keep = (np.abs(u) <= bounds[0]) & (abs_v <= bounds[1])
             self.points, self.u, self.abs_v = ds.points[keep], u[keep], abs_v[keep]
         self._asked: dict[tuple, tuple[float, np.ndarray | None]] = {}  # the palm's is asked once per opening
+        self._bottoms: dict[tuple, float] = {}  # part_bottom per (opening, pads, top)
 
     def top(self, u_range: tuple[float, float], v_half: float) -> tuple[float, np.ndarray | None]:
         """(height, robot-frame point) of :meth:`DepthScene.top_in_rect`'s surface; (-inf, None)
@@ -137,6 +139,11 @@ class GripperFrame:
         if key not in self._asked:
             self._asked[key] = self._top(u_range, v_half)
         return self._asked[key]
+
+    def inside(self, u_range: tuple[float, float], v_half: float) -> tuple[np.ndarray, np.ndarray]:
+        """(u, z) of the points in a rectangle."""
+        keep = (self.u >= u_range[0]) & (self.u <= u_range[1]) & (self.abs_v <= v_half)
+        return self.u[keep], self.points[keep, 2]
 
     def _top(self, u_range: tuple[float, float], v_half: float) -> tuple[float, np.ndarray | None]:
         idx = np.flatnonzero((self.u >= u_range[0]) & (self.u <= u_range[1]) & (self.abs_v <= v_half))
@@ -161,6 +168,40 @@ def part_top(ds: DepthScene, frame: GripperFrame, half: float, v_half: float) ->
     left = frame.top((-half, m), v_half)[0]
     right = frame.top((-m, half), v_half)[0]
     return max(min(left, right), ds.table_z)
+
+
+def part_bottom(ds: DepthScene, frame: GripperFrame, half: float, v_half: float, top: float) -> float:
+    """How far down the part between the jaws (opening ``2 half``, pads ``2 v_half`` across,
+    seen up to ``top``) is taken to reach: the table, as for a part lying or standing on it,
+    unless it is a bar raised over something else (a kettle's handle arching over its body).
+
+    A depth image shows neither a part's underside nor the gap under it. Raised means: the lowest
+    surface seen between the jaws is higher above the table than the part rises above that
+    surface, and the part rises above it by more than its own seen width along the closing axis
+    (its points above the half-way height). Such a bar is taken to be as thick as it is wide;
+    aimed at the mid-height of table and top, the pads would close under it.
+    """
+    key = (half, v_half, top)
+    if key not in frame._bottoms:
+        frame._bottoms[key] = _part_bottom(ds, frame, half, v_half, top)
+    return frame._bottoms[key]
+
+
+def _part_bottom(ds: DepthScene, frame: GripperFrame, half: float, v_half: float, top: float) -> float:
+    u, z = frame.inside((-half, half), v_half)
+    k = MIN_OBSTACLE_POINTS
+    if z.size < 2 * k:
+        return ds.table_z
+    floor = float(np.partition(z, k - 1)[k - 1])  # ignoring up to k - 1 outliers, as for the tops
+    rise = top - floor
+    if floor - ds.table_z <= rise:
+        return ds.table_z
+    u = u[z > floor + rise / 2]
+    if u.size < 2 * k:
+        return ds.table_z
+    u = np.partition(u, (k - 1, u.size - k))
+    width = float(u[u.size - k] - u[k - 1])
+    return top - width if rise > width else ds.table_z
 
 
 def hand_bounds(spec: GripperSpec, calib: Calibration) -> tuple[float, float]:
@@ -207,10 +248,12 @@ def approach_at(ds: DepthScene, frame: GripperFrame, opening: float, spec: Gripp
     px, py, _ = spec.palm_size
     palm, palm_point = frame.top((-px / 2 - m, px / 2 + m), py / 2 + m)
     top = part_top(ds, frame, half, calib.jaw_size_m / 2)
-    # Unless something is in the way, centre the pads on the part, assumed to reach from the
-    # table to its seen top: deep enough to hold a lying bottle below its equator, not so deep
-    # that only the pads' top edge touches a handle that rises off the table.
-    limits = {"the part's mid-height": (top + ds.table_z) / 2 - spec.pad_length / 2,
+    # Unless something is in the way, centre the pads on the part, taken to reach from its seen
+    # top down to part_bottom: deep enough to hold a lying bottle below its equator, not so deep
+    # that only the pads' top edge touches a handle that rises off the table, nor that the pads
+    # close under a handle raised over its object's body.
+    bottom = part_bottom(ds, frame, half, calib.jaw_size_m / 2, top)
+    limits = {"the part's mid-height": (top + bottom) / 2 - spec.pad_length / 2,
               "the table": ds.table_z + FINGERTIP_CLEARANCE_M,
               FINGER_LIMIT: fingers + OBSTACLE_CLEARANCE_M,
               PALM_LIMIT: palm - spec.finger_length + OBSTACLE_CLEARANCE_M}
@@ -225,9 +268,13 @@ def pose_at_height(grasp: Grasp, z: float, calib: Calibration) -> GripperPose:
     return camera_to_robot(image_to_camera(grasp, None, calib, "vertical", centre_depth=depth), calib)
 
 
-def _top_between_jaws(ds: DepthScene, pose: GripperPose, opening: float) -> float:
-    top = ds.top_in_rect(pose.position, pose.yaw, (-opening / 2, opening / 2), ds.calib.jaw_size_m / 2)
-    return max(top, ds.table_z)
+def _part_between_jaws(ds: DepthScene, pose: GripperPose, opening: float) -> tuple[float, float]:
+    """(bottom, top) of what is between the jaws at ``pose``: its highest surface and how far down
+    it is taken to reach (:func:`part_bottom`)."""
+    frame = GripperFrame(ds, pose.position, pose.yaw)
+    half, v_half = opening / 2, ds.calib.jaw_size_m / 2
+    top = max(frame.top((-half, half), v_half)[0], ds.table_z)
+    return part_bottom(ds, frame, half, v_half, top), top
 
 
 def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[GripperPose]:
@@ -235,8 +282,9 @@ def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[Gripper
 
     The image fixes only a ray; how far along it the grasp lies moves it sideways by up to a
     centimetre for a camera that is not straight above. Annotated grasps sit at the mid-height
-    of the part they hold, taken to reach from the table to its seen top: a height h is
-    consistent when the part found between the jaws there is 2 h tall (highest first; the floor
+    of the part they hold, taken to reach from the table (or, raised, from :func:`part_bottom`)
+    to its seen top: a height h is consistent when it is the mid-height of the part found between
+    the jaws there (highest first; the floor
     seen inside a cup is consistent too, but the cup's wall is what a grasp across it holds).
     Then the surface seen at the centre (a rim pinched near its top), then the highest h at which
     the jaws still straddle something at least that tall (a thin wall seen only by its top edge).
@@ -251,10 +299,10 @@ def aim_candidates(grasp: Grasp, ds: DepthScene, opening: float) -> list[Gripper
     last = np.inf
     for h in np.arange(highest, ds.table_z - AIM_STEP_M / 2, -AIM_STEP_M):
         pose = pose_at_height(grasp, float(h), calib)
-        top = _top_between_jaws(ds, pose, opening)
+        bottom, top = _part_between_jaws(ds, pose, opening)
         if top <= ds.table_z + TABLE_TOLERANCE_M:
             continue  # nothing but table between the jaws here
-        mid = (top + ds.table_z) / 2
+        mid = (top + bottom) / 2
         if abs(mid - h) <= AIM_STEP_M and last - h > 2 * AIM_STEP_M:  # one per run of consistent heights
             consistent.append(pose_at_height(grasp, mid, calib))
             last = h
