@@ -46,8 +46,11 @@ PAD_TORSIONAL_FRICTION = 0.03  # m; a soft pad's contact patch resists twist (a 
 # Pad contacts as stiff as the robot phase's step allows (time constant = 2 steps of
 # controller.ROBOT_TIMESTEP_S), with the objects' impedance. Softer, the squeeze drives the pads
 # 1.5-4 mm into a light part (the lighter, the deeper), more than a 2-4 mm thin handle or blade
-# lying flat is tall: the pads ride over it and close on nothing (issue 15).
-PAD_SOLREF = "0.002 1"
+# lying flat is tall: the pads ride over it and close on nothing (issue 15). Damping ratio 1.5, not 1:
+# critically damped, pads holding a heavy part by a round handle (a mug, a rolling pin) chatter in
+# a limit cycle (opening swinging 0.8 mm, contact lost for 1 step in 25), so an object held all the
+# way up could be judged not held at the last step (issue 15, n2 18 and n4-light 24).
+PAD_SOLREF = "0.002 1.5"
 PAD_SOLIMP = OBJECT_SOLIMP
 # A higher priority makes MuJoCo use the pads' own contact parameters against any object, not
 # their average with the object's (objects.mjcf: a 0.01 s time constant).
