@@ -158,3 +158,34 @@ def test_the_pads_close_on_a_bar_raised_over_a_body():
     assert plan.fingertip_z < 0.23 and plan.fingertip_z + SPEC.pad_length > 0.25  # the pads span the bar
     assert plan.fingertip_z + SPEC.pad_length / 2 == pytest.approx(0.24, abs=3e-3)  # centred on it
     assert plan.pose.position[0] == pytest.approx(0.11, abs=1e-3)  # on the bar seen at the centre
+
+
+# A 68 mm bottle lying on the table (its top 128 mm up), seen as 2 mm steps of its upper half.
+LYING_BOTTLE = [(-0.10, 0.10, -0.034, 0.034, 0.094)] + [
+    (-0.10, 0.10, -w, w, h) for h in np.arange(0.096, 0.128, 0.002) for w in [math.sqrt(0.034 ** 2 - (h - 0.094) ** 2)]]
+
+
+def test_a_finger_over_the_parts_own_flank_opens_the_hand_wider():
+    # At 62.5 mm a finger would rest on the flank (107 mm up) and the pads pinch the top 18 mm
+    # only (enough overlap to pass): the squeeze on the upper flank pushes the part out. The part
+    # seen just inside the jaw continues under the finger, so the hand opens past it instead.
+    calib = _calib()
+    result = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.064]), math.pi / 2, 0.0465),
+                        DepthScene(_scene(LYING_BOTTLE), calib))
+    assert result.ok, result.reason
+    assert result.plan.opening > 0.068 + 2 * 0.002  # clear of the 68 mm flank, with the footprint margin
+    assert result.plan.fingertip_z < 0.08  # the pads reach down past the widest part, not just its top
+
+
+def test_a_finger_footprint_the_camera_does_not_see_is_not_taken_for_free():
+    # No valid depth where the +y finger of the 50 mm approach would go down (hidden, as behind a
+    # wall seen obliquely): that footprint is unknown, and the predicted 30 mm opening, whose
+    # finger lands where the table is seen, is planned instead.
+    calib = _calib()
+    depth = _scene([HANDLE])
+    x = (np.arange(SIZE) + 0.5 - SIZE / 2) * HEIGHT / F
+    rows, cols = (-x >= 0.026) & (-x <= 0.045), np.abs(x) <= 0.02  # image y = robot -y
+    depth[np.ix_(rows, cols)] = np.nan
+    result = plan_grasp(_grasp(calib, np.array([0.0, 0.0, 0.01]), math.pi / 2, 0.03), DepthScene(depth, calib))
+    assert result.ok, result.reason
+    assert result.plan.opening == pytest.approx(0.03, abs=1e-3)

@@ -13,9 +13,9 @@ from graspclip.grasp import Grasp, angle_difference
 from graspclip.metrics import IOU_THRESHOLD, grasp_success
 from graspclip.robot.outcomes import plan_cause
 from graspclip.robot.gripper import SPEC
-from graspclip.robot.planner import FINGER_LIMIT, DepthScene, GripperFrame, approach_at, plan_grasp, pose_at_height
-from graspclip.robot.search import (APPROACH_CLEARANCE_M, OPENING_STEP_M, max_shift_fraction, neighbourhood, openings,
-                                    plan_robot_stack, rectangle_ious, search_near)
+from graspclip.robot.planner import (APPROACH_CLEARANCE_M, FINGER_LIMIT, OPENING_STEP_M, DepthScene, GripperFrame,
+                                     approach_at, openings, plan_grasp, pose_at_height)
+from graspclip.robot.search import max_shift_fraction, neighbourhood, plan_robot_stack, rectangle_ious, search_near
 
 ACROSS = math.pi / 2  # closing axis along robot y: across the bar, which runs along x
 # A tall block just beyond the +y finger of a 30 mm grasp across the bar at x = 0, ending at
@@ -146,3 +146,15 @@ def test_the_search_never_leaves_the_image_or_the_depth():
     edge = Grasp(1.0, SIZE / 2, 0.0, 12.0, 11.0)  # on the image's left edge, most moves leave it
     plan, moved, _ = search_near(edge, depth)
     assert moved is None or 0 <= moved.x < SIZE
+
+
+def test_a_corner_of_the_part_under_a_finger_is_not_edge_noise():
+    # A 6 mm plate 51 mm across, one pixel of its edge reaching 1.8 mm under the +y finger of the
+    # 50 mm approach (a wrench head's corner): too few points for an obstacle of its own, but it
+    # continues the plate seen just inside the jaw, so the pad would land on it.
+    calib = _calib()
+    plate, corner = (-0.10, 0.10, -0.0255, 0.0255, 0.006), (-0.0005, 0.0015, 0.025, 0.027, 0.006)
+    depth = DepthScene(_scene([plate, corner]), calib)
+    plan, _, _ = search_near(_grasp(calib, np.array([0.0, 0.0, 0.003]), ACROSS, 0.03), depth)
+    assert plan is not None and plan.top_z == pytest.approx(0.006, abs=1e-3)
+    assert _finger_footprints_clear(plan, corner, calib)

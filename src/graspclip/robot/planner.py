@@ -16,6 +16,9 @@ The part is what is seen on both sides of the grasp centre (:func:`part_top`): a
 over it, higher on one side only, is an obstacle for the fingers, not the thing the pads pinch.
 A planar grasp only fixes the viewing ray of its centre: :func:`aim_candidates` lists where
 along that ray the grasp may be, and the first of those with a feasible approach is planned.
+A feasible approach is doubtful (:attr:`ApproachDepth.doubt`) where a finger would come down on
+the part's own surface (the part is wider than the opening) or over a footprint the camera does
+not see; it is planned only where neither usual opening, nor a wider one, has a clean approach.
 This is the strict protocol's planner (the grasp as predicted); :mod:`graspclip.robot.search`
 builds the robot stack's search around the prediction from the same checks.
 """
@@ -51,6 +54,14 @@ AIM_STEP_M = 0.002  # resolution of the search along the grasp centre's viewing 
 # neighbours; else at the opening itself) and closes, force-limited, until contact: predicted
 # widths are a few mm off, and a finger landing on the part's own edge would stop the approach.
 APPROACH_CLEARANCE_M = 0.02
+OPENING_STEP_M = 0.01  # openings wider than the predicted one go up to the stroke in these steps
+# A finger footprint holding fewer points than this share of what the camera would see of the
+# table there is hidden (behind a wall, seen obliquely): unknown, not free.
+MIN_SEEN_FRACTION = 0.25
+# Footprint points within this of the highest part seen just inside that jaw continue the part's
+# own surface under the finger (the part is wider than the opening): it would land on it.
+PART_CONTINUES_M = 0.01
+PART_EDGE_M = 0.004  # "just inside the jaw": this wide a strip along the closing axis
 
 
 @dataclass(frozen=True)
@@ -121,6 +132,7 @@ class GripperFrame:
     def __init__(self, ds: DepthScene, centre: np.ndarray, yaw: float,
                  bounds: tuple[float, float] | None = None) -> None:
         c, s = np.cos(yaw), np.sin(yaw)
+        self.centre, self.axis = np.asarray(centre[:2], float), np.array([c, s])  # robot x, y; closing axis
         d = ds.points[:, :2] - centre[:2]
         u = d[:, 0] * c + d[:, 1] * s
         abs_v = np.abs(-d[:, 0] * s + d[:, 1] * c)
@@ -221,6 +233,10 @@ class ApproachDepth:
     top: float  # top z of the part between the jaws (:func:`part_top`)
     limit: str  # the binding limit (a key of the limits in :func:`approach_at`)
     blocker: np.ndarray | None  # the seen point behind a finger or palm limit
+    # Why a feasible approach is second-rate ("" if it is not): a finger over the part's own
+    # flank or over a footprint the camera does not see. Planners take such an approach only
+    # when no other opening or pose has a clean one.
+    doubt: str = ""
 
     def feasible(self, table_z: float) -> bool:
         """The pads reach far enough down the part between the jaws."""
@@ -234,15 +250,49 @@ class ApproachDepth:
 FINGER_LIMIT, PALM_LIMIT = "an obstacle under a finger", "something under the palm"
 
 
+ON_PART, UNSEEN = "a finger over the part's own flank", "a finger footprint the camera does not see"
+
+
+def _finger(ds: DepthScene, frame: GripperFrame, half: float, sign: int, pad_half: float
+            ) -> tuple[float, np.ndarray | None, float, bool]:
+    """(obstacle height, its point, part height, unseen) for the finger on the ``sign`` side of an
+    opening ``2 half``.
+
+    The obstacle is what stands under the footprint, ignoring up to MIN_OBSTACLE_POINTS - 1 edge
+    pixels. The part height is the highest footprint point, however few, that continues the part
+    seen just inside the jaw (-inf if none): the part is wider than the opening there (a wrench
+    head's corner, a lying bottle's flank). Unseen: the camera hardly sees the footprint (hidden
+    behind a wall), which is unknown, not free."""
+    t, m = ds.calib.finger_thickness_m, FOOTPRINT_MARGIN_M
+    outer = (half, half + t + m) if sign > 0 else (-half - t - m, -half)
+    height, point = frame.top(outer, pad_half)
+    _, z = frame.inside(outer, pad_half)
+    _, inner = frame.inside((half - PART_EDGE_M, half) if sign > 0 else (-half, -half + PART_EDGE_M), pad_half - m)
+    part = -np.inf
+    if inner.size and inner.max() > ds.table_z + TABLE_TOLERANCE_M:
+        on = (np.abs(z - inner.max()) <= PART_CONTINUES_M) & (z > ds.table_z + TABLE_TOLERANCE_M)
+        part = float(z[on].max()) if on.any() else -np.inf
+    centre = frame.centre + sign * (half + (t + m) / 2) * frame.axis
+    unseen = z.size < MIN_SEEN_FRACTION * _table_pixels(ds.calib, centre, (t + m) * 2 * pad_half)
+    return height, point, part, unseen
+
+
+def _table_pixels(calib: Calibration, xy: np.ndarray, area: float) -> float:
+    """How many pixels a horizontal patch of ``area`` on the table at robot ``xy`` covers."""
+    table_z = calib.table_z_m if calib.table_z_m is not None else 0.0
+    d = np.array([xy[0], xy[1], table_z]) - calib.camera_position
+    dist = float(np.linalg.norm(d))
+    return area * calib.fx * calib.fy * abs(d[2]) / dist ** 3
+
+
 def approach_at(ds: DepthScene, frame: GripperFrame, opening: float, spec: GripperSpec,
                 calib: Calibration) -> ApproachDepth:
     """The fingertip height at one TCP x, y (``frame``) and opening."""
     m = FOOTPRINT_MARGIN_M
     half = opening / 2
-    t = calib.finger_thickness_m
     pad_half = calib.jaw_size_m / 2 + m
-    fingers, finger_point = max(frame.top((half, half + t + m), pad_half),
-                                frame.top((-half - t - m, -half), pad_half), key=lambda r: r[0])
+    right, left = _finger(ds, frame, half, 1, pad_half), _finger(ds, frame, half, -1, pad_half)
+    fingers, finger_point = max(right[:2], left[:2], key=lambda r: r[0])
     if fingers <= ds.table_z + TABLE_TOLERANCE_M:
         fingers = -np.inf  # only table under the fingers: the table limit below applies
     px, py, _ = spec.palm_size
@@ -259,7 +309,19 @@ def approach_at(ds: DepthScene, frame: GripperFrame, opening: float, spec: Gripp
               PALM_LIMIT: palm - spec.finger_length + OBSTACLE_CLEARANCE_M}
     why = max(limits, key=limits.get)
     blocker = {FINGER_LIMIT: finger_point, PALM_LIMIT: palm_point}.get(why)
-    return ApproachDepth(limits[why], top, why, blocker)
+    tip = limits[why]
+    # A finger coming down within the clearance of the part's own surface lands on it.
+    doubt = (ON_PART if max(right[2], left[2]) >= tip - OBSTACLE_CLEARANCE_M else
+             UNSEEN if right[3] or left[3] else "")
+    return ApproachDepth(tip, top, why, blocker, doubt)
+
+
+def openings(predicted: float, stroke: float) -> list[float]:
+    """The approach opening (wider, see APPROACH_CLEARANCE_M), the predicted one, then wider
+    ones up to the stroke, each at most the stroke."""
+    first = [predicted + APPROACH_CLEARANCE_M, predicted]
+    wider = np.arange(predicted + APPROACH_CLEARANCE_M + OPENING_STEP_M, stroke, OPENING_STEP_M)
+    return list(dict.fromkeys(float(min(w, stroke)) for w in [*first, *wider, stroke]))
 
 
 def pose_at_height(grasp: Grasp, z: float, calib: Calibration) -> GripperPose:
@@ -352,19 +414,26 @@ def plan_grasp(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
     except TransformError as exc:
         return PlanResult(None, str(exc))
     failures = []
-    # Wider first (see APPROACH_CLEARANCE_M), then the predicted opening itself.
-    for opening in dict.fromkeys(min(w, spec.stroke) for w in (seen.width + APPROACH_CLEARANCE_M, seen.width)):
+    best = None  # (pose, approach, opening)
+    # Wider first (see APPROACH_CLEARANCE_M), then the predicted opening itself; wider ones up to
+    # the stroke only if neither is clean (a finger on the part's own flank: the part is wider).
+    widths = openings(seen.width, spec.stroke)
+    for k, opening in enumerate(widths):
+        if k >= 2 and (best is None or not best[1].doubt):
+            break
         try:
             with warnings.catch_warnings():  # the opening was checked (and warned about) just above
                 warnings.simplefilter("ignore", StrokeWarning)
                 candidates = aim_candidates(grasp, scene, opening)
         except TransformError as exc:
             return PlanResult(None, str(exc))
-        found = _first_feasible(candidates, scene, opening, spec, calib, failures)
-        if found is not None:
-            break
-    else:
+        found = _first_feasible(candidates, scene, opening, spec, calib, failures if k < 2 else [])
+        if found is not None and (best is None or not found[1].doubt):  # clean beats doubtful
+            best = (*found, opening)
+            if not found[1].doubt:
+                break
+    if best is None:
         # The reason at the predicted opening (the last tried): what a user can act on.
         return failure(failures[-1])
-    pose, approach = found
+    pose, approach, opening = best
     return PlanResult(build_plan(pose, approach, opening, seen.requested_width, spec, scene.table_z, lift_height))

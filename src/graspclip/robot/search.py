@@ -14,7 +14,9 @@ as the same grasp:
 Closest means, first, the opening nearest the strict planner's (its own two, then wider in
 OPENING_STEP_M steps: a wider hand sweeps further and takes more of the scene between its jaws),
 then, among the poses feasible at that opening, the highest IoU with the predicted rectangle (a
-turn and a shift both lower it). If no such approach exists, the next of the model's top-k
+turn and a shift both lower it). A doubtful approach (:attr:`ApproachDepth.doubt`: a finger over
+the part's own flank or over a footprint the camera does not see) is taken only where no clean
+one exists at any opening and pose. If no such approach exists, the next of the model's top-k
 grasps is searched in the same way.
 """
 
@@ -29,13 +31,13 @@ import numpy as np
 from ..grasp import IOU_GRID_PX, Grasp, angle_difference
 from ..metrics import ANGLE_TOLERANCE_DEG, IOU_THRESHOLD
 from .gripper import SPEC, GripperSpec
-from .planner import (APPROACH_CLEARANCE_M, LIFT_HEIGHT_M, LOCAL_RADIUS_M, DepthScene, GraspPlan, GripperFrame,
-                      PlanResult, aim_candidates, approach_at, build_plan, hand_bounds, plan_grasp, pose_at_height)
+from .planner import (LIFT_HEIGHT_M, LOCAL_RADIUS_M, DepthScene, GraspPlan, GripperFrame, PlanResult,
+                      aim_candidates, approach_at, build_plan, hand_bounds, openings, plan_grasp,
+                      pose_at_height)
 from .transforms import StrokeWarning, TransformError, camera_to_robot, image_to_camera, pixel_rays
 
 YAW_STEP_DEG = 5.0  # the turns tried: multiples of this, strictly inside the angle tolerance
 SHIFT_STEPS = 6  # shifts per side and axis, evenly up to the largest one a pure shift may make
-OPENING_STEP_M = 0.01  # openings wider than the strict planner's go up to the stroke in these steps
 DEFAULT_TOP_K = 5  # model grasps a robot-stack trial may fall back to
 
 
@@ -108,13 +110,6 @@ def neighbourhood(grasp: Grasp, angle_tol_deg: float = ANGLE_TOLERANCE_DEG,
     return [c for c in out if angle_difference(c.grasp.theta, grasp.theta) < tol]
 
 
-def openings(predicted: float, stroke: float) -> list[float]:
-    """The strict planner's openings (wider, then as predicted), then wider ones up to the stroke."""
-    first = [predicted + APPROACH_CLEARANCE_M, predicted]
-    wider = np.arange(predicted + APPROACH_CLEARANCE_M + OPENING_STEP_M, stroke, OPENING_STEP_M)
-    return list(dict.fromkeys(float(min(w, stroke)) for w in [*first, *wider, stroke]))
-
-
 def _on_plane(pixels: np.ndarray, height: float, calib) -> np.ndarray:
     """(N, 2) robot x, y where the viewing rays of ``pixels`` (N, 2) reach robot height ``height``."""
     rays = pixel_rays(pixels[:, 0], pixels[:, 1], calib) @ calib.rotation.T
@@ -153,13 +148,16 @@ def search_near(grasp: Grasp, scene: DepthScene, spec: GripperSpec = SPEC,
         if not (0 <= cand.grasp.x < calib.width and 0 <= cand.grasp.y < calib.height):
             continue  # moved off the image
         frame = GripperFrame(local, xy, float(yaw), bounds)
-        for k, opening in enumerate(widths[:len(widths) if best is None else best[0]]):
+        # A clean approach at any opening beats a doubtful one; among clean ones the narrower wins.
+        for k, opening in enumerate(widths[:best[0] if best is not None and not best[2].doubt else len(widths)]):
             evaluated += 1
             found = approach_at(local, frame, opening, spec, calib)
             if found.feasible(local.table_z):
-                best = (k, cand, found)
-                break
-        if best is not None and best[0] == 0:
+                if best is None or not found.doubt:  # a clean one here is at a narrower opening
+                    best = (k, cand, found)
+                if not found.doubt:
+                    break
+        if best is not None and best[0] == 0 and not best[2].doubt:
             break  # nothing can beat the first opening at the highest IoU
     if best is None:
         return None, None, evaluated
