@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from graspclip.grasp import Grasp
+from graspclip.robot.approach import DepthScene
 from graspclip.robot.calibration import Calibration
 from graspclip.robot.gripper import SPEC
-from graspclip.robot.planner import APPROACH_CLEARANCE_M, DepthScene, plan_grasp
+from graspclip.robot.planner import APPROACH_CLEARANCE_M, plan_grasp
 from graspclip.robot.transforms import project_to_image
 
 SIZE, F, HEIGHT = 320, 400.0, 0.8  # a straight-down camera 0.8 m above the table, 2 mm per pixel

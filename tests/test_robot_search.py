@@ -11,10 +11,10 @@ from test_robot_planner import HANDLE, HEIGHT, SIZE, _calib, _grasp, _scene
 
 from graspclip.grasp import Grasp, angle_difference
 from graspclip.metrics import IOU_THRESHOLD, grasp_success
+from graspclip.robot.approach import FINGER_LIMIT, DepthScene, GripperFrame, approach_at
 from graspclip.robot.outcomes import plan_cause
 from graspclip.robot.gripper import SPEC
-from graspclip.robot.planner import (APPROACH_CLEARANCE_M, FINGER_LIMIT, OPENING_STEP_M, DepthScene, GripperFrame,
-                                     approach_at, openings, plan_grasp, pose_at_height)
+from graspclip.robot.planner import APPROACH_CLEARANCE_M, OPENING_STEP_M, openings, plan_grasp, pose_at_height
 from graspclip.robot.search import max_shift_fraction, neighbourhood, plan_robot_stack, rectangle_ious, search_near
 
 ACROSS = math.pi / 2  # closing axis along robot y: across the bar, which runs along x

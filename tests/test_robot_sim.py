@@ -12,6 +12,7 @@ pytest.importorskip("mujoco")
 
 from graspclip.grasp import Grasp, angle_difference  # noqa: E402
 from graspclip.ontology import load_ontology  # noqa: E402
+from graspclip.robot.approach import DepthScene  # noqa: E402
 from graspclip.robot.calibration import calibration_from_scene  # noqa: E402
 from graspclip.robot import trial as trial_module  # noqa: E402
 from graspclip.robot.controller import Execution, SimRobot  # noqa: E402
@@ -19,7 +20,7 @@ from graspclip.robot.gripper import LEFT_JOINT, PREFIX, gripper_attachment  # no
 from graspclip.robot.label_checks import GraspLabelChecker  # noqa: E402
 from graspclip.robot.outcomes import NOT_HELD  # noqa: E402
 from graspclip.robot.perception import perceive  # noqa: E402
-from graspclip.robot.planner import DepthScene, plan_grasp  # noqa: E402
+from graspclip.robot.planner import plan_grasp  # noqa: E402
 from graspclip.robot.predictors import OraclePredictor  # noqa: E402
 from graspclip.robot.transforms import project_to_image  # noqa: E402
 from graspclip.robot.trial import TrialRunner  # noqa: E402

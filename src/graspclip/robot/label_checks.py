@@ -56,10 +56,11 @@ def instance_fingerprint(instance_id: str) -> str:
 def check_object_grasps(instance_id: str, generator=None, seed: int = 0) -> list[GraspCheck]:
     """Try each annotated grasp of ``instance_id`` alone on the table; one GraspCheck per grasp."""
     from ..scenes import SceneConfig, SceneGenerator, SpawnPose
+    from .approach import DepthScene
     from .calibration import calibration_from_scene
     from .controller import SimRobot
     from .gripper import gripper_attachment
-    from .planner import DepthScene, plan_grasp
+    from .planner import plan_grasp
 
     own = generator is None
     gen = generator or SceneGenerator(SceneConfig(image_size=DEFAULT_IMAGE_SIZE))

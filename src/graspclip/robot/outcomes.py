@@ -13,7 +13,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .planner import FINGER_LIMIT, PALM_LIMIT, PlanResult
+from .approach import FINGER_LIMIT, PALM_LIMIT
+from .planner import PlanResult
 from .transforms import project_to_image, sample_image
 
 STAGES = ("perc", "plan", "act")

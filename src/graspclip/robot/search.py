@@ -31,9 +31,9 @@ import numpy as np
 from ..grasp import IOU_GRID_PX, Grasp, angle_difference
 from ..metrics import ANGLE_TOLERANCE_DEG, IOU_THRESHOLD
 from .gripper import SPEC, GripperSpec
-from .planner import (LIFT_HEIGHT_M, LOCAL_RADIUS_M, DepthScene, GraspPlan, GripperFrame, PlanResult,
-                      aim_candidates, approach_at, build_plan, hand_bounds, openings, plan_grasp,
-                      pose_at_height)
+from .approach import DepthScene, GripperFrame, approach_at, hand_bounds
+from .planner import (LIFT_HEIGHT_M, LOCAL_RADIUS_M, GraspPlan, PlanResult, aim_candidates, build_plan, openings,
+                      plan_grasp, pose_at_height)
 from .transforms import StrokeWarning, TransformError, camera_to_robot, image_to_camera, pixel_rays
 
 YAW_STEP_DEG = 5.0  # the turns tried: multiples of this, strictly inside the angle tolerance

@@ -34,12 +34,13 @@ import numpy as np
 
 from ..errors import GraspclipError
 from ..grasp import Grasp
+from .approach import DepthScene
 from .calibration import Calibration, calibration_from_scene
 from .controller import SimRobot
 from .gripper import gripper_attachment
 from .outcomes import NO_GRASP, NOT_HELD, NOTHING_NEAR, Outcome, judge_execution, plan_cause
 from .perception import perceive
-from .planner import DepthScene, GraspPlan, plan_grasp
+from .planner import GraspPlan, plan_grasp
 from .predictors import Observation
 from .search import DEFAULT_TOP_K, plan_robot_stack
 
