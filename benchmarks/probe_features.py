@@ -10,8 +10,8 @@ each level's grid, and the level's features are averaged under it. A multinomial
 regression on standardised features (per level, and on all levels concatenated) is fitted on the
 objects of 70 % of the scenes (a seeded draw) and tested on the rest, or with ``--train-data`` on
 another dataset's scenes (200 scenes give a probe only ~16 objects per category, so accuracies on
-one small set are lower than on a big one; compare encoders on the same data). scikit-learn's
-LogisticRegression where installed, else the same objective in torch. If the category is linearly
+one small set are lower than on a big one; compare encoders on the same data), scikit-learn's
+LogisticRegression (the dev extra). If the category is linearly
 readable from the frozen features, wrong-object grasps come from fusion / decoding; if it is not,
 a stronger encoder is where to look.
 
@@ -157,37 +157,11 @@ def standardise(train: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.nda
     return (train - mean) / std, (test - mean) / std
 
 
-def fit_softmax_torch(x: np.ndarray, y: np.ndarray, n_classes: int, C: float, max_iter: int = 500):
-    """Where scikit-learn is missing: the same objective as its LogisticRegression (C times the summed
-    log loss plus half the squared weights; the bias unpenalised), full-batch L-BFGS in float64."""
-    xt, yt = torch.as_tensor(x, dtype=torch.float64), torch.as_tensor(y)
-    w = torch.zeros(x.shape[1], n_classes, dtype=torch.float64, requires_grad=True)
-    b = torch.zeros(n_classes, dtype=torch.float64, requires_grad=True)
-    opt = torch.optim.LBFGS([w, b], max_iter=max_iter, tolerance_grad=1e-7, line_search_fn="strong_wolfe")
+def fit_probe(x: np.ndarray, y: np.ndarray, C: float = 1.0):
+    """A multinomial logistic regression on (x, y) -> predict(x) -> labels."""
+    from sklearn.linear_model import LogisticRegression  # the dev extra's (pyproject.toml)
 
-    def closure():
-        opt.zero_grad()
-        loss = C * torch.nn.functional.cross_entropy(xt @ w + b, yt, reduction="sum") + 0.5 * (w * w).sum()
-        loss.backward()
-        return loss
-
-    opt.step(closure)
-    w, b = w.detach().numpy(), b.detach().numpy()
-    return lambda q: np.argmax(q @ w + b, axis=1)
-
-
-def fit_probe(x: np.ndarray, y: np.ndarray, n_classes: int, C: float = 1.0, backend: str = "auto"):
-    """A multinomial logistic regression on (x, y in 0..n_classes-1) -> predict(x) -> labels."""
-    if backend in ("auto", "sklearn"):
-        try:
-            from sklearn.linear_model import LogisticRegression
-        except ImportError:
-            if backend == "sklearn":
-                raise
-        else:
-            model = LogisticRegression(C=C, max_iter=5000).fit(x, y)
-            return lambda q: model.classes_[model.predict_proba(q).argmax(1)]
-    return fit_softmax_torch(x, y, n_classes, C)
+    return LogisticRegression(C=C, max_iter=5000).fit(x, y).predict
 
 
 def merge_rows(train: dict, test: dict) -> tuple[dict, np.ndarray]:
@@ -201,19 +175,19 @@ def merge_rows(train: dict, test: dict) -> tuple[dict, np.ndarray]:
     return merged, np.arange(len(merged["category"])) < len(train["category"])
 
 
-def probe(rows: dict, C: float = 1.0, seed: int = 0, backend: str = "auto", train: np.ndarray | None = None) -> list[dict]:
+def probe(rows: dict, C: float = 1.0, seed: int = 0, train: np.ndarray | None = None) -> list[dict]:
     """Test accuracy per level (and all levels), over every test object and over the smaller half (by
     mask area). ``train``: which objects train the probe (default: :func:`scene_split`'s)."""
     from graspclip.metrics import success_rate
 
-    names, y = np.unique(rows["category"], return_inverse=True)
+    y = np.unique(rows["category"], return_inverse=True)[1]
     train = scene_split(rows["scene"], seed=seed) if train is None else train
     test = ~train
     small = rows["area"][test] <= np.median(rows["area"][test])
     out = []
     for level, x in rows["features"].items():
         x_train, x_test = standardise(x[train], x[test])
-        predict = fit_probe(x_train, y[train], len(names), C, backend)
+        predict = fit_probe(x_train, y[train], C)
         right = predict(x_test) == y[test]
         cells = rows["cells"].get(level)
         out.append({"level": level, "dim": int(x.shape[1]), "accuracy": success_rate(right).__dict__,
@@ -234,7 +208,6 @@ def main(argv=None) -> int:
     p.add_argument("--extra-path", action="append", default=[], help="put DIR on sys.path (lite1 / lite2 packages)")
     p.add_argument("--C", type=float, default=1.0, help="inverse L2 strength of the probe (scikit-learn's C)")
     p.add_argument("--seed", type=int, default=0, help="draws which scenes train the probe")
-    p.add_argument("--backend", choices=("auto", "sklearn", "torch"), default="auto")
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--device", default="cpu")
@@ -258,7 +231,7 @@ def main(argv=None) -> int:
                 rows, train = merge_rows(extract(train_reader, trunk, size, args.batch, args.device), rows)
             train = scene_split(rows["scene"], seed=args.seed) if train is None else train
             hidden = rows["hidden"]
-            for r in probe(rows, args.C, args.seed, args.backend, train):
+            for r in probe(rows, args.C, args.seed, train):
                 results.append({"encoder": encoder, "input_size": size, **r, "objects": int(len(rows["category"])),
                                 "categories": int(len(np.unique(rows["category"]))),
                                 "train_objects": int(train.sum()),

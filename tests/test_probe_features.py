@@ -68,17 +68,6 @@ def test_split_keeps_every_scene_on_one_side(pf):
     assert not np.array_equal(np.flatnonzero(train), np.arange(21))  # shuffled, not the first scenes
 
 
-def test_torch_fallback_fits_what_scikit_learn_fits(pf):
-    pytest.importorskip("sklearn")
-    rows = _rows(np.random.default_rng(1))
-    x, y = rows["features"]["all"], np.unique(rows["category"], return_inverse=True)[1]
-    x = (x - x.mean(0)) / x.std(0)
-    q = np.random.default_rng(2).normal(size=(50, x.shape[1]))
-    sk = pf.fit_probe(x, y, 5, C=0.1, backend="sklearn")(q)
-    th = pf.fit_probe(x, y, 5, C=0.1, backend="torch")(q)
-    assert (sk == th).mean() >= 0.96  # the same objective: only near-ties may differ
-
-
 def test_train_data_rows_train_and_the_others_test(pf):
     rng = np.random.default_rng(3)
     first, second = _rows(rng, n_scenes=10), _rows(rng, n_scenes=5)
