@@ -89,8 +89,8 @@ class EfficientNetLite0(nn.Module):
         """A copy for frozen inference: BatchNorm folded into the convs and channels-last layout.
 
         Why: at one thread the depthwise convs are memory-bound; channels-last spares oneDNN a
-        reorder of every activation, and folding spares a pass per BN (measured at 320 px, one
-        thread: 57 ms -> 40 ms channels-last). Same features within float rounding, returned in
+        reorder of every activation, and folding spares a pass per BN (the README's speed table has
+        the measurement). Same features within float rounding, returned in
         the ordinary (contiguous) layout. The original keeps its state dict, which the feature
         cache's key fingerprints.
         """
