@@ -17,7 +17,7 @@ from graspclip.benchmark import Benchmark, BenchmarkConfig, report_from_records
 from graspclip.benchmark.records import settings_key
 from graspclip.benchmark.runner import Stopped
 from graspclip.errors import GraspclipError
-from graspclip.train.config import MODEL_OPTIONS, TrainConfig
+from graspclip.train.config import BOOL_MODEL_OPTIONS, MODEL_OPTIONS, TrainConfig
 from test_benchmark import TINY, records, run, tiny_config, tiny_encoder
 from test_data_helpers import reference_dataset
 from helpers.train import single_thread
@@ -66,7 +66,7 @@ def test_the_recipe_keys_runs_and_records_and_the_head_only_on_what_it_reads():
 
 @pytest.mark.parametrize("name", sorted(UNSHARED_MODEL_OPTIONS))
 def test_a_model_option_not_every_network_takes_is_refused_with_the_reason(name):
-    value = "preset" if name == "decoding" else True if name == "ground_skip" else 1
+    value = "preset" if name == "decoding" else True if name in BOOL_MODEL_OPTIONS else 1
     with pytest.raises(GraspclipError, match=f"model option {name} does not apply to every method's network"):
         BenchmarkConfig(data="D", out="O", model_options={name: value}).validate()
     with pytest.raises(GraspclipError, match="unknown model option 'colour'"):

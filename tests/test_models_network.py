@@ -360,6 +360,35 @@ def test_skip_gate_starts_as_the_identity_and_learns(offline, features):
     assert grad.abs().sum() > 0
 
 
+def test_tuned_high_stage_starts_as_the_frozen_encoder_and_trains_alone(offline, features, tmp_path):
+    visual, text = features
+    plain, tuned = small_model(offline), small_model(offline)
+    tuned.set_training_options(tune_high=True)
+    with torch.no_grad():  # a copy of the encoder's own mid -> high stages: the same model at first
+        assert torch.equal(tuned.high_stage(visual.mid), visual.high)
+        a, b = plain.forward_features(visual, text), tuned.forward_features(visual, text)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert {id(p) for p in tuned.high_stage.parameters()} <= {id(p) for p in tuned.trainable_parameters()}
+    tuned.train()
+    bn = [m for m in tuned.high_stage.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    assert bn and not any(m.training for m in bn)  # statistics stay the ImageNet ones
+    before = [m.running_mean.clone() for m in bn]
+    out = tuned.forward_features(visual, text)
+    out["quality"].sum().backward()
+    assert all(torch.equal(m.running_mean, r) for m, r in zip(bn, before))
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in tuned.high_stage.parameters())
+    assert all(p.grad is None for p in offline.parameters())  # the shared encoder stays frozen
+    with torch.no_grad():
+        for p in tuned.high_stage.parameters():
+            p.add_(0.01)
+    tuned.save_pretrained(tmp_path / "m")
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
+    assert loaded.config.tune_high
+    with torch.no_grad():
+        assert torch.equal(loaded.high_stage(visual.mid), tuned.eval().high_stage(visual.mid))
+        assert not torch.equal(loaded.high_stage(visual.mid), visual.high)
+
+
 def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
     visual, text = features
     model = small_model(offline)

@@ -14,6 +14,8 @@ Weights: ``None`` (random, e.g. for tests), an open_clip pretrained tag such as 
 
 from __future__ import annotations
 
+import copy
+
 import os
 import warnings
 from pathlib import Path
@@ -98,6 +100,10 @@ class ClipResNetVisual(nn.Module):
         self.channels = tuple(layer[-1].conv3.out_channels for layer in (trunk.layer1, trunk.layer3, trunk.layer4))
         self.register_buffer("mean", torch.tensor(CLIP_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(CLIP_STD).view(1, 3, 1, 1), persistent=False)
+
+    def high_stage(self) -> nn.Module:
+        """A copy of layer4 (mid -> high), for ``tune_high``."""
+        return copy.deepcopy(self.trunk.layer4)
 
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""

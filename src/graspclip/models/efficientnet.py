@@ -101,6 +101,12 @@ class EfficientNetLite0(nn.Module):
         fast.channels_last = True
         return fast.to(memory_format=torch.channels_last)
 
+    def high_stage(self) -> nn.Module:
+        """A copy of the stages between the mid and high levels (mid -> high), for ``tune_high``."""
+        names = self.body.feature_info.module_name()  # e.g. ['blocks.1', 'blocks.4', 'blocks.6']
+        first, last = (int(n.split(".")[1]) for n in names[1:])
+        return copy.deepcopy(nn.Sequential(*self.body.blocks[first + 1:last + 1]))
+
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""
         x = (images - self.mean) / self.std

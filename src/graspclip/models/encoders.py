@@ -81,6 +81,38 @@ class FrozenEncoder(nn.Module):
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         return self.text(validate_instructions(instructions))
 
+    def high_stage(self) -> "TunedStage":
+        """A trainable copy of the visual backbone's stages from the mid to the high level, with its
+        pre-trained weights (``tune_high``): mid -> high, as the frozen backbone computes it."""
+        make = getattr(self.visual, "high_stage", None)
+        if make is None:
+            raise GraspclipError(f"tune_high: the visual backbone {type(self.visual).__name__} cannot hand out "
+                                 "its mid-to-high stages")
+        return TunedStage(make())
+
+
+class TunedStage(nn.Module):
+    """Backbone stages that train (their weights), with BatchNorm statistics kept frozen.
+
+    Why frozen statistics: batches here are a few samples, often of one scene, so batch statistics
+    would be noisy and would drift from the ImageNet ones the rest of the backbone was trained with.
+    """
+
+    def __init__(self, stage: nn.Module):
+        super().__init__()
+        self.stage = stage.requires_grad_(True)
+        self.train(False)
+
+    def train(self, mode: bool = True) -> "TunedStage":
+        super().train(mode)
+        for m in self.modules():
+            if isinstance(m, nn.modules.batchnorm._BatchNorm):
+                m.eval()
+        return self
+
+    def forward(self, mid: torch.Tensor) -> torch.Tensor:
+        return self.stage(mid)
+
 
 # ---- registry -------------------------------------------------------------------------------
 _ENCODERS: dict[str, Callable[..., FrozenEncoder]] = {}

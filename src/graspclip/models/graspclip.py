@@ -76,6 +76,7 @@ class GraspCLIP(nn.Module):
         self.codec = config.codec_obj
         self.encoder = encoder if encoder is not None else create_encoder(config.encoder, **config.encoder_options)
         self.fusion = fusion(config, self.encoder)
+        self.high_stage = self.encoder.high_stage() if config.tune_high else None
         self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
                                     self.codec.num_bins, target_head=config.target_weight > 0)
         label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
@@ -89,7 +90,7 @@ class GraspCLIP(nn.Module):
     def set_training_options(self, **options) -> "GraspCLIP":
         """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
         model); a target_weight or object_weight > 0, or ground_skip, on a model without that head
-        or gate adds a fresh one.
+        or gate adds a fresh one, and tune_high a trainable copy of the encoder's mid -> high stages.
         ``decoding="preset"`` resets the codec's decode-only fields (maps.DECODE_FIELDS) to the
         preset's current values: they are not learned, so an older model may take newer ones.
         ``input_size`` feeds the same network another image size (``ModelConfig.resized``: maps and
@@ -110,12 +111,15 @@ class GraspCLIP(nn.Module):
         if self.config.target_weight > 0 and self.decoder.target is None:
             self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
         self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0)
+        if self.config.tune_high and self.high_stage is None:  # starts as the frozen stages: no jump
+            self.high_stage = self.encoder.high_stage().to(self.device)
         kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)
         self.label_kernel = None if kernel is None else kernel.to(self.device)
         return self
 
     def trainable_parameters(self) -> list[nn.Parameter]:
-        return [p for m in (self.fusion, self.decoder) for p in m.parameters()]
+        modules = (self.fusion, self.decoder) + ((self.high_stage,) if self.high_stage is not None else ())
+        return [p for m in modules for p in m.parameters()]
 
     def trainable_state_dict(self) -> dict[str, torch.Tensor]:
         return {k: v for k, v in self.state_dict().items() if not k.startswith(ENCODER_PREFIX)}
@@ -157,6 +161,8 @@ class GraspCLIP(nn.Module):
         (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``)."""
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
+        if self.high_stage is not None:  # the tuned stages replace the frozen encoder's high level
+            visual = VisualFeatures(visual.low, visual.mid, self.high_stage(visual.mid))
         fused = self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels)
         if OBJECT_HEAD in fused and self.training:  # a training signal only: predict and export skip it
