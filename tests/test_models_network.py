@@ -360,6 +360,28 @@ def test_skip_gate_starts_as_the_identity_and_learns(offline, features):
     assert grad.abs().sum() > 0
 
 
+def test_mid_fag_starts_as_the_identity_and_learns(offline, features, tmp_path):
+    visual, text = features
+    plain, grounded = small_model(offline), small_model(offline)
+    grounded.set_training_options(mid_fag=True)
+    block = grounded.fusion.coarse.skip_grounding
+    assert isinstance(block, AffordanceAttention)
+    with torch.no_grad():
+        a, b = plain.forward_features(visual, text), grounded.forward_features(visual, text)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    out = grounded.forward_features(visual, text)
+    grad = torch.autograd.grad(out["quality"].sum(), block.alpha_ca)[0]
+    assert grad.abs() > 0  # the gates learn first, as FAG's do
+    with torch.no_grad():
+        block.alpha_ca.fill_(0.5)
+        after = grounded.forward_features(visual, text)["quality"]
+    assert not torch.equal(after, a["quality"])
+    grounded.save_pretrained(tmp_path / "m")
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
+    with torch.no_grad():
+        assert torch.equal(loaded.forward_features(visual, text)["quality"], after)
+
+
 def test_tuned_high_stage_starts_as_the_frozen_encoder_and_trains_alone(offline, features, tmp_path):
     visual, text = features
     plain, tuned = small_model(offline), small_model(offline)

@@ -20,6 +20,8 @@ UNSHARED_MODEL_OPTIONS = {
                      "(its network would silently train without it) and which TAG's language-free fusion lacks",
     "ground_skip": "it adds a sentence gate to COG's skip, which CLIPort-S's semantic stream has no place for "
                    "and TAG's language-free fusion has no sentence to drive",
+    "mid_fag": "it adds a FAG block to Task-Oriented Fusion's coarse stage, which CLIPort-S replaces and "
+               "TAG's language-free fusion has no words to drive",
     "tune_high": "it trains part of the visual encoder, which every method of the paper keeps frozen; the "
                  "benchmark compares the methods on the same frozen features",
     "decoding": "it resets a saved (--init) model's decoding to the preset's; the benchmark trains fresh "

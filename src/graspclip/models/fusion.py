@@ -166,22 +166,34 @@ class UpFuse(nn.Module):
         self.up = nn.Sequential(nn.ConvTranspose2d(out_channels, out_channels, 4, stride=2, padding=1, bias=False),
                                 group_norm(out_channels), nn.ReLU(inplace=True))
 
-    def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+    def fuse(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        """Upsample, concatenate, 3x3 conv: the fused map at ``skip``'s resolution."""
         x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
-        return self.up(self.conv(torch.cat([x, skip], dim=1)))
+        return self.conv(torch.cat([x, skip], dim=1))
+
+    def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        return self.up(self.fuse(x, skip))
 
 
 class FusionStage(nn.Module):
-    def __init__(self, grounding: nn.Module, up: UpFuse, skip_gate: nn.Module | None = None):
+    """grounding(x) -> up-fusion with the skip; optionally a second grounding of the fused map at the
+    skip's resolution, before the x2 (``skip_grounding``: ``mid_fag``)."""
+
+    def __init__(self, grounding: nn.Module, up: UpFuse, skip_gate: nn.Module | None = None,
+                 skip_grounding: nn.Module | None = None):
         super().__init__()
         self.grounding = grounding
         self.up = up
         self.skip_gate = skip_gate
+        self.skip_grounding = skip_grounding
 
     def forward(self, x: torch.Tensor, skip: torch.Tensor, text: TextFeatures) -> torch.Tensor:
         if self.skip_gate is not None:
             skip = self.skip_gate(skip, text)
-        return self.up(self.grounding(x, text), skip)
+        y = self.up.fuse(self.grounding(x, text), skip)
+        if self.skip_grounding is not None:
+            y = self.skip_grounding(y, text)
+        return self.up.up(y)
 
 
 def make_grounding(kind: str, channels: int, sentence_dim: int, token_dim: int, num_heads: int,
@@ -198,6 +210,9 @@ class TaskOrientedFusion(nn.Module):
     and with ``object_head`` the logits of the target objects at v_cog's resolution (``OBJECT_HEAD``).
 
     ``ground_skip``: the sentence also gates the coarse stage's /16 skip (:class:`SkipGate`).
+    ``mid_fag``: a FAG block (:class:`AffordanceAttention`, gates at 0: the identity at first) on the
+    coarse stage's fused map at /16, where the frozen features tell categories apart far better than
+    at /32 (docs/training.md, the linear probe), so the words meet the image where objects are known.
     ``object_head``: a 1 x 1 conv on v_cog, trained on the target objects' masks, so the coarse
     stage, where the language first meets the image, is told which object is meant (training
     signal only; off for the paper's models).
@@ -205,7 +220,8 @@ class TaskOrientedFusion(nn.Module):
 
     def __init__(self, fusion: Sequence[str], visual_channels: tuple[int, int, int], sentence_dim: int,
                  token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int,
-                 text_norm: bool = False, ground_skip: bool = False, object_head: bool = False):
+                 text_norm: bool = False, ground_skip: bool = False, object_head: bool = False,
+                 mid_fag: bool = False):
         super().__init__()
         low_ch, mid_ch, high_ch = visual_channels
         coarse, fine = normalise_fusion(fusion)
@@ -216,12 +232,13 @@ class TaskOrientedFusion(nn.Module):
         lang = dict(sentence_dim=sentence_dim, token_dim=token_dim, num_heads=num_heads, ffn_ratio=ffn_ratio,
                     text_norm=text_norm)
         self.sentence_dim, self.text_norm = sentence_dim, text_norm
+        self.lang = lang
         self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
         self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
         self.object_head = None
-        self.add_options(ground_skip=ground_skip, object_head=object_head)
+        self.add_options(ground_skip=ground_skip, object_head=object_head, mid_fag=mid_fag)
 
-    def add_options(self, ground_skip: bool, object_head: bool) -> None:
+    def add_options(self, ground_skip: bool, object_head: bool, mid_fag: bool = False) -> None:
         """Add the optional modules that are asked for and missing (fresh, so a trained model can
         take them on); never removes one."""
         device = self.project_high[0].weight.device
@@ -230,6 +247,9 @@ class TaskOrientedFusion(nn.Module):
             self.coarse.skip_gate = SkipGate(mid_ch, self.sentence_dim, self.text_norm).to(device)
         if object_head and self.object_head is None:
             self.object_head = nn.Conv2d(self.coarse.up.up[0].out_channels, 1, 1).to(device)
+        if mid_fag and self.coarse.skip_grounding is None:
+            self.coarse.skip_grounding = make_grounding("fag", self.coarse.up.conv[0].out_channels,
+                                                        **self.lang).to(device)
 
     def forward(self, visual: VisualFeatures, text: TextFeatures) -> dict[str, torch.Tensor]:
         v_high = self.project_high(visual.high)

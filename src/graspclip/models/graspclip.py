@@ -59,7 +59,7 @@ def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOri
     return TaskOrientedFusion(config.fusion, encoder.channels, encoder.sentence_dim, encoder.token_dim,
                               config.high_dim, config.stage_dims, config.num_heads, config.ffn_ratio,
                               text_norm=config.text_norm, ground_skip=config.ground_skip,
-                              object_head=config.object_weight > 0)
+                              object_head=config.object_weight > 0, mid_fag=config.mid_fag)
 
 
 # Builds the module between the encoders and the decoder; it returns {"v_fag": map} as TaskOrientedFusion does.
@@ -90,7 +90,7 @@ class GraspCLIP(nn.Module):
     def set_training_options(self, **options) -> "GraspCLIP":
         """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
         model); a target_weight or object_weight > 0, or ground_skip, on a model without that head
-        or gate adds a fresh one, and tune_high a trainable copy of the encoder's mid -> high stages.
+        or gate (or mid_fag's block) adds a fresh one, and tune_high a trainable copy of the encoder's mid -> high stages.
         ``decoding="preset"`` resets the codec's decode-only fields (maps.DECODE_FIELDS) to the
         preset's current values: they are not learned, so an older model may take newer ones.
         ``input_size`` feeds the same network another image size (``ModelConfig.resized``: maps and
@@ -110,7 +110,8 @@ class GraspCLIP(nn.Module):
         self.codec = self.config.codec_obj
         if self.config.target_weight > 0 and self.decoder.target is None:
             self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
-        self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0)
+        self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0,
+                                mid_fag=self.config.mid_fag)
         if self.config.tune_high and self.high_stage is None:  # starts as the frozen stages: no jump
             self.high_stage = self.encoder.high_stage().to(self.device)
         kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)
