@@ -411,6 +411,30 @@ def test_tuned_high_stage_starts_as_the_frozen_encoder_and_trains_alone(offline,
         assert not torch.equal(loaded.high_stage(visual.mid), visual.high)
 
 
+def test_tuned_high_stage_runs_once_per_image_in_predict(offline):
+    from graspclip.models import ImageEncoding
+
+    model = small_model(offline)
+    model.set_training_options(tune_high=True)
+    with torch.no_grad():
+        for p in model.high_stage.parameters():
+            p.add_(0.01)  # tuned away from the frozen stages, so running them twice or never would show
+    model.eval()
+    image = np.random.default_rng(1).integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    tensor, transform = model.preprocess(image)
+    frozen = model.encode_visual(tensor[None])
+    text = model.encode_text([INSTRUCTIONS[0]])
+    with torch.no_grad():
+        expected = torch.sigmoid(model.forward_features(frozen, text)["quality"][0, 0]).numpy()
+    encoding = model.encode_image(image)
+    assert encoding.high_tuned
+    for source in (image, encoding, ImageEncoding(frozen, transform)):  # the evaluation passes frozen features
+        _, maps = model.predict(source, INSTRUCTIONS[0], return_maps=True)
+        np.testing.assert_allclose(maps["quality"], expected, rtol=1e-4, atol=1e-5)
+    with pytest.raises(GraspclipError, match="tuned encoder stages"):
+        small_model(offline).eval().predict(encoding, INSTRUCTIONS[0])
+
+
 def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
     visual, text = features
     model = small_model(offline)

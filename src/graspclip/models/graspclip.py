@@ -52,6 +52,7 @@ class ImageEncoding:
 
     visual: VisualFeatures
     transform: LetterboxTransform
+    high_tuned: bool = False  # visual.high already comes from a model's tuned stages (tune_high)
 
 
 def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOrientedFusion:
@@ -156,14 +157,19 @@ class GraspCLIP(nn.Module):
         self._text_cache.clear()
 
     # ---- network --------------------------------------------------------------------------
+    def tune_high(self, visual: VisualFeatures) -> VisualFeatures:
+        """The frozen encoder's features with the high level from this model's tuned stages (tune_high)."""
+        return VisualFeatures(visual.low, visual.mid, self.high_stage(visual.mid))
+
     def forward_features(self, visual: VisualFeatures, text: TextFeatures,
-                         grasp_pixels: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                         grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False) -> dict[str, torch.Tensor]:
         """Fusion + decoder on (possibly cached) encoder outputs -> logits maps. ``grasp_pixels``
-        (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``)."""
+        (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``).
+        ``high_tuned``: ``visual.high`` already went through the tuned stages (``predict`` on encodings)."""
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
-        if self.high_stage is not None:  # the tuned stages replace the frozen encoder's high level
-            visual = VisualFeatures(visual.low, visual.mid, self.high_stage(visual.mid))
+        if self.high_stage is not None and not high_tuned:  # the tuned stages replace the frozen high level
+            visual = self.tune_high(visual)
         fused = self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels)
         if OBJECT_HEAD in fused and self.training:  # a training signal only: predict and export skip it
@@ -205,11 +211,15 @@ class GraspCLIP(nn.Module):
 
     @torch.inference_mode()
     def encode_image(self, image) -> ImageEncoding:
-        tensor, transform = self.preprocess(image)
-        return ImageEncoding(self.encode_visual(tensor[None], fast=True), transform)
+        """An image's features, ready for many instructions (with tune_high, the tuned high level
+        is computed here once, not per instruction)."""
+        [encoding] = self._encode_images([image])
+        return encoding
 
+    @torch.inference_mode()
     def _encode_images(self, images: Sequence) -> list[ImageEncoding]:
-        """ImageEncodings for a mix of images and encodings; the images go through the encoder as one batch."""
+        """ImageEncodings for a mix of images and encodings; the images go through the encoder as one
+        batch, and with tune_high every encoding not yet tuned goes through the tuned stages as one batch."""
         raw = [i for i, im in enumerate(images) if not isinstance(im, ImageEncoding)]
         out = list(images)
         if raw:
@@ -221,6 +231,14 @@ class GraspCLIP(nn.Module):
             if enc.transform.input_size != self.config.input_size:
                 raise GraspclipError(f"image encoded at {enc.transform.input_size} px, this model takes "
                                      f"{self.config.input_size} px; encode it with this model")
+            if enc.high_tuned and self.high_stage is None:
+                raise GraspclipError("image encoded by a model with tuned encoder stages (tune_high), this model "
+                                     "has none; encode it with this model")
+        untuned = [i for i, enc in enumerate(out) if self.high_stage is not None and not enc.high_tuned]
+        if untuned:
+            visual = self.tune_high(VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned]))
+            for row, i in enumerate(untuned):
+                out[i] = ImageEncoding(visual[row], out[i].transform, high_tuned=True)
         return out
 
     @torch.inference_mode()
@@ -241,7 +259,7 @@ class GraspCLIP(nn.Module):
         instructions = validate_instructions(instructions)  # before any image work
         encodings = self._encode_images(images)
         visual = VisualFeatures.cat([e.visual.to(self.device) for e in encodings])
-        outputs = self.forward_features(visual, self.encode_text(instructions))
+        outputs = self.forward_features(visual, self.encode_text(instructions), high_tuned=self.high_stage is not None)
         quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
         width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
         angle = outputs["angle"].cpu().numpy()  # logits (the codec smooths their probabilities at the peaks)
