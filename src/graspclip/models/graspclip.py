@@ -259,7 +259,8 @@ class GraspCLIP(nn.Module):
         instructions = validate_instructions(instructions)  # before any image work
         encodings = self._encode_images(images)
         visual = VisualFeatures.cat([e.visual.to(self.device) for e in encodings])
-        outputs = self.forward_features(visual, self.encode_text(instructions), high_tuned=self.high_stage is not None)
+        tuned = {"high_tuned": True} if self.high_stage is not None else {}  # subclasses may keep the older signature
+        outputs = self.forward_features(visual, self.encode_text(instructions), **tuned)
         quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
         width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
         angle = outputs["angle"].cpu().numpy()  # logits (the codec smooths their probabilities at the peaks)
