@@ -435,6 +435,14 @@ def test_tuned_high_stage_runs_once_per_image_in_predict(offline):
         small_model(offline).eval().predict(encoding, INSTRUCTIONS[0])
 
 
+@pytest.mark.parametrize("fast", [False, True])
+def test_encoder_stops_at_mid_with_the_same_features(offline, fast):
+    images = torch.rand(2, 3, 64, 64, generator=torch.Generator().manual_seed(3))
+    full = offline.encode_visual(images, fast=fast)
+    low, mid = offline.encode_low_mid(images, fast=fast)
+    assert torch.equal(low, full.low) and torch.equal(mid, full.mid)
+
+
 def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
     visual, text = features
     model = small_model(offline)

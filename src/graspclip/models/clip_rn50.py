@@ -105,13 +105,16 @@ class ClipResNetVisual(nn.Module):
         """A copy of layer4 (mid -> high), for ``tune_high``."""
         return copy.deepcopy(self.trunk.layer4)
 
+    def forward_mid(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(low, mid) only, skipping layer4: a model with ``tune_high`` has its own."""
+        t = self.trunk
+        low = t.layer1(t.stem((images - self.mean) / self.std))
+        return low, t.layer3(t.layer2(low))
+
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""
-        t = self.trunk
-        x = t.stem((images - self.mean) / self.std)
-        low = t.layer1(x)
-        mid = t.layer3(t.layer2(low))
-        return VisualFeatures(low=low, mid=mid, high=t.layer4(mid))
+        low, mid = self.forward_mid(images)
+        return VisualFeatures(low=low, mid=mid, high=self.trunk.layer4(mid))
 
 
 class ClipText(nn.Module):

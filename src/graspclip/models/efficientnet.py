@@ -101,16 +101,32 @@ class EfficientNetLite0(nn.Module):
         fast.channels_last = True
         return fast.to(memory_format=torch.channels_last)
 
+    def _level_blocks(self) -> tuple[int, int, int]:
+        """Indices in ``body.blocks`` of the stages that end at the low, mid and high levels."""
+        names = self.body.feature_info.module_name()  # e.g. ['blocks.1', 'blocks.4', 'blocks.6']
+        return tuple(int(n.split(".")[1]) for n in names)
+
     def high_stage(self) -> nn.Module:
         """A copy of the stages between the mid and high levels (mid -> high), for ``tune_high``."""
-        names = self.body.feature_info.module_name()  # e.g. ['blocks.1', 'blocks.4', 'blocks.6']
-        first, last = (int(n.split(".")[1]) for n in names[1:])
-        return copy.deepcopy(nn.Sequential(*self.body.blocks[first + 1:last + 1]))
+        _, mid, high = self._level_blocks()
+        return copy.deepcopy(nn.Sequential(*self.body.blocks[mid + 1:high + 1]))
+
+    def _normalise(self, images: torch.Tensor) -> torch.Tensor:
+        x = (images - self.mean) / self.std
+        return x.contiguous(memory_format=torch.channels_last) if self.channels_last else x
+
+    def forward_mid(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(low, mid) only, skipping the stages after mid: a model with ``tune_high`` has its own."""
+        low_at, mid_at, _ = self._level_blocks()
+        body = self.body
+        x = body.bn1(body.conv_stem(self._normalise(images)))
+        for i, block in enumerate(body.blocks[:mid_at + 1]):
+            x = block(x)
+            if i == low_at:
+                low = x
+        return low.contiguous(), x.contiguous()
 
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""
-        x = (images - self.mean) / self.std
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
-        low, mid, high = (f.contiguous() for f in self.body(x))
+        low, mid, high = (f.contiguous() for f in self.body(self._normalise(images)))
         return VisualFeatures(low=low, mid=mid, high=high)

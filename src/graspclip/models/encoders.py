@@ -66,6 +66,14 @@ class FrozenEncoder(nn.Module):
             raise GraspclipError(f"images must be (B, 3, H, W), got {tuple(images.shape)}")
         return (self._inference_visual() if fast else self.visual)(images)
 
+    @torch.no_grad()
+    def encode_low_mid(self, images: torch.Tensor, fast: bool = False) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """(low, mid) without the stages after mid, where the backbone can stop there (its
+        ``forward_mid``); None where it cannot. For a model that tunes its own (``tune_high``)."""
+        visual = self._inference_visual() if fast else self.visual
+        stop = getattr(visual, "forward_mid", None)
+        return None if stop is None else stop(images)
+
     def _inference_visual(self) -> nn.Module:
         # Kept outside the module tree (not a submodule): state_dict, parameters() and the cache's
         # fingerprint see only the plain backbone. Rebuilt when the backbone moved (.to(...)).

@@ -224,9 +224,15 @@ class GraspCLIP(nn.Module):
         out = list(images)
         if raw:
             tensors, transforms = zip(*(self.preprocess(images[i]) for i in raw))
-            visual = self.encode_visual(torch.stack(tensors), fast=True)
+            batch = torch.stack(tensors).to(self.device)
+            low_mid = self.encoder.encode_low_mid(batch, fast=True) if self.high_stage is not None else None
+            if low_mid is not None:  # the frozen high stages would be computed only to be replaced
+                low, mid = low_mid
+                visual, tuned = VisualFeatures(low, mid, self.high_stage(mid)), True
+            else:
+                visual, tuned = self.encode_visual(batch, fast=True), False
             for row, (i, transform) in enumerate(zip(raw, transforms)):
-                out[i] = ImageEncoding(visual[row], transform)
+                out[i] = ImageEncoding(visual[row], transform, high_tuned=tuned)
         for enc in out:
             if enc.transform.input_size != self.config.input_size:
                 raise GraspclipError(f"image encoded at {enc.transform.input_size} px, this model takes "
