@@ -32,7 +32,9 @@ WORKER = textwrap.dedent("""
     h = hashlib.sha256()
     for k, v in sorted(model.trainable_state_dict().items()):
         h.update(k.encode() + v.numpy().tobytes())
-    print(f"RANK {{os.environ['RANK']}} STEP {{result.step}} READS {{sorted(data.reads)}} WEIGHTS {{h.hexdigest()}}")
+    # one file per rank: the two processes share torchrun's stdout, where their lines can interleave
+    with open(os.path.join(sys.argv[3], "rank" + os.environ["RANK"]), "w") as fh:
+        fh.write(f"RANK {{os.environ['RANK']}} STEP {{result.step}} READS {{sorted(data.reads)}} WEIGHTS {{h.hexdigest()}}")
 """)
 
 
@@ -42,12 +44,13 @@ def test_two_process_torchrun_trains_identical_replicas(tmp_path):
     script.write_text(WORKER.format(tests=str(TESTS)))
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-           str(script), str(out), str(tmp_path / "cache")]
+           str(script), str(out), str(tmp_path / "cache"), str(tmp_path)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S,
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert proc.returncode == 0, proc.stderr[-3000:]
-    lines = dict(re.findall(r"RANK (\d) (STEP .*)", proc.stdout))
-    assert set(lines) == {"0", "1"}, proc.stdout
+    reports = "\n".join(p.read_text() for p in sorted(tmp_path.glob("rank*")))
+    lines = dict(re.findall(r"RANK (\d) (STEP .*)", reports))
+    assert set(lines) == {"0", "1"}, reports
     weights = {r: line.split("WEIGHTS ")[1] for r, line in lines.items()}
     assert weights["0"] == weights["1"]  # gradients were averaged: the replicas never diverge
     reads = {r: json.loads(line.split("READS ")[1].split(" WEIGHTS")[0]) for r, line in lines.items()}
