@@ -15,7 +15,6 @@ Weights: ``None`` (random, e.g. for tests), an open_clip pretrained tag such as 
 from __future__ import annotations
 
 import copy
-
 import os
 import warnings
 from pathlib import Path

@@ -231,8 +231,7 @@ class TaskOrientedFusion(nn.Module):
                                           nn.ReLU(inplace=True))
         lang = dict(sentence_dim=sentence_dim, token_dim=token_dim, num_heads=num_heads, ffn_ratio=ffn_ratio,
                     text_norm=text_norm)
-        self.sentence_dim, self.text_norm = sentence_dim, text_norm
-        self.lang = lang
+        self.lang = lang  # what add_options needs to build a gate or block later
         self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
         self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
         self.object_head = None
@@ -244,7 +243,7 @@ class TaskOrientedFusion(nn.Module):
         device = self.project_high[0].weight.device
         mid_ch = self.coarse.up.conv[0].in_channels - self.project_high[0].out_channels
         if ground_skip and self.coarse.skip_gate is None:
-            self.coarse.skip_gate = SkipGate(mid_ch, self.sentence_dim, self.text_norm).to(device)
+            self.coarse.skip_gate = SkipGate(mid_ch, self.lang["sentence_dim"], self.lang["text_norm"]).to(device)
         if object_head and self.object_head is None:
             self.object_head = nn.Conv2d(self.coarse.up.up[0].out_channels, 1, 1).to(device)
         if mid_fag and self.coarse.skip_grounding is None:

@@ -216,7 +216,6 @@ class GraspCLIP(nn.Module):
         [encoding] = self._encode_images([image])
         return encoding
 
-    @torch.inference_mode()
     def _encode_images(self, images: Sequence) -> list[ImageEncoding]:
         """ImageEncodings for a mix of images and encodings; the images go through the encoder as one
         batch, and with tune_high every encoding not yet tuned goes through the tuned stages as one batch."""
