@@ -80,6 +80,29 @@ def test_onnx_runtime_finds_the_same_grasps_as_pytorch(exported, torch_model):
     assert compared == len(SCENES) * len(INSTRUCTIONS)
 
 
+def test_a_tuned_model_runs_its_tuned_stages_once_in_the_visual_graph(tmp_path):
+    """tune_high: the visual graph gives the tuned high level and the fusion graph takes it as it is
+    (running the tuned stages again there, or never, would change the maps)."""
+    import torch
+
+    from graspclip.onnx.export import export_onnx
+
+    model = tiny_model_copy()
+    model.set_training_options(tune_high=True)
+    with torch.no_grad():
+        for p in model.high_stage.parameters():
+            p.add_(0.01)  # away from the frozen stages, so the two high levels differ
+    model.eval()
+    onnx_model = OnnxGraspModel.load(export_onnx(model, tmp_path / "tuned"), threads=1)
+    image = example_array("kitchen")
+    enc_t, enc_o = model.encode_image(image), onnx_model.encode_image(image)
+    assert np.abs(enc_t.visual.high.numpy() - enc_o.visual[2]).max() < 1e-4
+    for text in INSTRUCTIONS:
+        (_, mt), (_, mo) = (model.predict(enc_t, text, return_maps=True),
+                            onnx_model.predict(enc_o, text, return_maps=True))
+        assert np.abs(mt["quality"] - mo["quality"]).max() < 1e-4
+
+
 def test_the_shipped_tokenizer_matches_the_models(exported, torch_model):
     onnx_model = OnnxGraspModel.load(exported)
     hf = torch_model.encoder.text.tokenizer

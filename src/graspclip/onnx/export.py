@@ -29,13 +29,26 @@ CHECK_SEED = 0
 
 
 class VisualGraph(nn.Module):
-    def __init__(self, visual: nn.Module):
+    """The frozen encoder's three levels; for a model with tuned stages (``tune_high``) the high level
+    is the tuned one, computed once per image here (as ``GraspCLIP.encode_image`` does), not per
+    instruction in the fusion graph."""
+
+    def __init__(self, model: nn.Module):
         super().__init__()
-        self.visual = visual
+        self.visual = model.encoder.visual
+        self.high_stage = getattr(model, "high_stage", None)
 
     def forward(self, images: torch.Tensor):
-        f = self.visual(images)
-        return f.low, f.mid, f.high
+        if self.high_stage is None:
+            f = self.visual(images)
+            return f.low, f.mid, f.high
+        stop = getattr(self.visual, "forward_mid", None)  # skips the frozen stages the tuned ones replace
+        if stop is not None:
+            low, mid = stop(images)
+        else:
+            f = self.visual(images)
+            low, mid = f.low, f.mid
+        return low, mid, self.high_stage(mid)
 
 
 class TextGraph(nn.Module):
@@ -62,7 +75,8 @@ class FusionGraph(nn.Module):
     def forward(self, low, mid, high, sentence, tokens, mask):
         from ..models.features import TextFeatures, VisualFeatures
 
-        out = self.model.forward_features(VisualFeatures(low, mid, high), TextFeatures(sentence, tokens, mask))
+        tuned = {"high_tuned": True} if getattr(self.model, "high_stage", None) is not None else {}
+        out = self.model.forward_features(VisualFeatures(low, mid, high), TextFeatures(sentence, tokens, mask), **tuned)
         return out["quality"], out["angle"], out["width"]
 
 
@@ -112,7 +126,7 @@ def export_onnx(model, out_dir: str | Path) -> Path:
         with torch.no_grad():
             s = model.config.input_size
             images = torch.rand(1, 3, s, s, generator=torch.Generator().manual_seed(CHECK_SEED))
-            vis = VisualGraph(model.encoder.visual)
+            vis = VisualGraph(model)
             _export(vis, (images,), tmp / fmt.VISUAL, fmt.VISUAL_INPUTS, fmt.VISUAL_OUTPUTS)
             low, mid, high = vis(images)
             _check(tmp / fmt.VISUAL, {"images": images}, (low, mid, high), "visual encoder")
