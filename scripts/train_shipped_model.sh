@@ -7,7 +7,9 @@
 # Lineage: training/v1 is the model shipped before (8000 steps of batch 8 from scratch, one-hot angle
 # labels, the recipe of this script's first version); phase 1 continues it with circular smooth angle
 # labels and the auxiliary target-part head; phase 2 decays the learning rate; phase 3 (Study 5) feeds
-# the same network 320-px images instead of 224 and continues it at that size.
+# the same network 320-px images instead of 224 and continues it at that size; phase 4 (Study 8) adds a
+# trainable copy of the encoder's /32 stages (tune_high) and a second dataset of 4500 scenes; phase 5
+# (Study 9) continues phase 4's best with a longer, lower cosine on the same mixture.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -20,6 +22,7 @@ COMMON=(--data data/main --split scene --batch-size 8 --val-data data/val --eval
 $G data generate --out data/main --scenes 1500 --seed 0 --workers 2 --no-progress
 $G data generate --out data/val --scenes 200 --seed 1 --workers 2 --no-progress
 $G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-progress
+$G data generate --out data/extra --scenes 4500 --seed 5 --workers 2 --no-progress  # more training scenes (phases 4-5)
 # Phases 1 and 2 were trained on the labels of the generator before 2026-12-17's dense labels
 # (commit 8a431a4 makes that data: ten labels per instance; docs/training.md, Study 4). Their runs
 # record those datasets' content hashes, so on today's data a finished phase is kept as it is, and
@@ -41,16 +44,27 @@ train_phase training/phase2 --init training/phase1/final --steps 4000 --lr 3e-4 
 #    today's generator (so this phase retrains exactly from a fresh clone); validated on 600 samples.
 train_phase training/study5-320 --init training/phase2/final --steps 3000 --lr 1e-4 --lr-schedule cosine \
    --schedule-steps 3000 --warmup-steps 100 --seed 2 --model-option input_size=320 --eval-samples 600 --threads 1
-# 5. Ship phase 3's best validation checkpoint (step 2500: 77.0 % on data/val, against 75.8 % at
-#    its final step 3000; docs/training.md, Study 5).
+# 5. Phase 4 (Study 8): tune_high, three quarters of every epoch from data/extra, cosine 1e-4 -> 0 over
+#    2000 steps; its best checkpoint (step 1000) is phase 5's init. Trained on MuJoCo 4.1.0 data, so on
+#    other data a finished phase 4 is kept as it is (its final and best are in git).
+train_phase training/study8-data-tune --init training/study5-320/best --steps 2000 --lr 1e-4 --lr-schedule cosine \
+   --schedule-steps 2000 --warmup-steps 100 --seed 4 --model-option tune_high=true --mix-data data/extra \
+   --mix-ratio 0.75 --eval-samples 600 --threads 1 --checkpoint-every 200 --log-every 10
+# 6. Phase 5 (Study 9): from phase 4's best, cosine 5e-5 -> 0 over 3000 steps, a new sample order (MuJoCo
+#    4.2.0 data).
+train_phase training/study9-long --init training/study8-data-tune/best --steps 3000 --lr 5e-5 --lr-schedule cosine \
+   --schedule-steps 3000 --warmup-steps 100 --seed 5 --model-option tune_high=true --mix-data data/extra \
+   --mix-ratio 0.75 --eval-samples 600 --threads 1 --checkpoint-every 200 --log-every 10
+# 7. Ship phase 5's best validation checkpoint (step 2500: 78.8 % on data/val against the old model's
+#    73.7 %, paired +5.2 [+1.6, +8.4]; docs/training.md, Study 9).
 mkdir -p src/graspclip/assets/model
-cp training/study5-320/best/config.json training/study5-320/best/model.safetensors src/graspclip/assets/model/
-cp training/study5-320/metrics.csv src/graspclip/assets/model/training_log.csv
-# 6. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study9-long/best/config.json training/study9-long/best/model.safetensors src/graspclip/assets/model/
+cp training/study9-long/metrics.csv src/graspclip/assets/model/training_log.csv
+# 8. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 7. Does it listen? The two probes on fresh scenes, and its speed.
+# 9. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
-$PY benchmarks/bench_predict.py --threads 1 --model training/phase2/final src/graspclip/assets/model  # beside the 224-px one
+$PY benchmarks/bench_predict.py --threads 1 --model training/study5-320/best src/graspclip/assets/model  # beside the model before
