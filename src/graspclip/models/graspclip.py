@@ -133,6 +133,18 @@ class GraspCLIP(nn.Module):
         ``predict`` use; training's features come from the plain form."""
         return self.encoder.encode_visual(images.to(self.device), fast=fast)
 
+    def encode_visual_for_fusion(self, images: torch.Tensor, fast: bool = False) -> VisualFeatures:
+        """The features ``forward_features`` takes as they are (``high_tuned`` with tune_high): the
+        frozen ones, or with tune_high the frozen low and mid levels (the encoder stops at mid where
+        it can) and this model's tuned high level."""
+        if self.high_stage is None:
+            return self.encode_visual(images, fast=fast)
+        low_mid = self.encoder.encode_low_mid(images.to(self.device), fast=fast)
+        if low_mid is None:  # a backbone that cannot stop at mid: its high level is computed, then replaced
+            return self.tune_high(self.encode_visual(images, fast=fast))
+        low, mid = low_mid
+        return VisualFeatures(low, mid, self.high_stage(mid))
+
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
 
@@ -223,13 +235,8 @@ class GraspCLIP(nn.Module):
         out = list(images)
         if raw:
             tensors, transforms = zip(*(self.preprocess(images[i]) for i in raw))
-            batch = torch.stack(tensors).to(self.device)
-            low_mid = self.encoder.encode_low_mid(batch, fast=True) if self.high_stage is not None else None
-            if low_mid is not None:  # the frozen high stages would be computed only to be replaced
-                low, mid = low_mid
-                visual, tuned = VisualFeatures(low, mid, self.high_stage(mid)), True
-            else:
-                visual, tuned = self.encode_visual(batch, fast=True), False
+            visual = self.encode_visual_for_fusion(torch.stack(tensors), fast=True)
+            tuned = self.high_stage is not None
             for row, (i, transform) in enumerate(zip(raw, transforms)):
                 out[i] = ImageEncoding(visual[row], transform, high_tuned=tuned)
         for enc in out:

@@ -29,26 +29,16 @@ CHECK_SEED = 0
 
 
 class VisualGraph(nn.Module):
-    """The frozen encoder's three levels; for a model with tuned stages (``tune_high``) the high level
-    is the tuned one, computed once per image here (as ``GraspCLIP.encode_image`` does), not per
-    instruction in the fusion graph."""
+    """The image's features as the fusion graph takes them (``GraspCLIP.encode_visual_for_fusion``):
+    with tuned stages (``tune_high``) they run here, once per image, not per instruction."""
 
     def __init__(self, model: nn.Module):
         super().__init__()
-        self.visual = model.encoder.visual
-        self.high_stage = getattr(model, "high_stage", None)
+        self.model = model
 
     def forward(self, images: torch.Tensor):
-        if self.high_stage is None:
-            f = self.visual(images)
-            return f.low, f.mid, f.high
-        stop = getattr(self.visual, "forward_mid", None)  # skips the frozen stages the tuned ones replace
-        if stop is not None:
-            low, mid = stop(images)
-        else:
-            f = self.visual(images)
-            low, mid = f.low, f.mid
-        return low, mid, self.high_stage(mid)
+        f = self.model.encode_visual_for_fusion(images)
+        return f.low, f.mid, f.high
 
 
 class TextGraph(nn.Module):
