@@ -411,13 +411,17 @@ def test_tuned_high_stage_starts_as_the_frozen_encoder_and_trains_alone(offline,
         assert not torch.equal(loaded.high_stage(visual.mid), visual.high)
 
 
-def test_tuned_high_stage_runs_once_per_image_in_predict(offline):
+TUNE_OPTIONS = [{"tune_high": True}, {"tune_high": True, "tune_mid": True}]
+
+
+@pytest.mark.parametrize("options", TUNE_OPTIONS, ids=["high", "mid-and-high"])
+def test_tuned_stages_run_once_per_image_in_predict(offline, options):
     from graspclip.models import ImageEncoding
 
     model = small_model(offline)
-    model.set_training_options(tune_high=True)
+    model.set_training_options(**options)
     with torch.no_grad():
-        for p in model.high_stage.parameters():
+        for p in [p for m in (model.mid_stage, model.high_stage) if m is not None for p in m.parameters()]:
             p.add_(0.01)  # tuned away from the frozen stages, so running them twice or never would show
     model.eval()
     image = np.random.default_rng(1).integers(0, 255, (64, 64, 3), dtype=np.uint8)
@@ -436,11 +440,39 @@ def test_tuned_high_stage_runs_once_per_image_in_predict(offline):
 
 
 @pytest.mark.parametrize("fast", [False, True])
-def test_encoder_stops_at_mid_with_the_same_features(offline, fast):
+def test_encoder_stops_early_with_the_same_features(offline, fast):
     images = torch.rand(2, 3, 64, 64, generator=torch.Generator().manual_seed(3))
     full = offline.encode_visual(images, fast=fast)
-    low, mid = offline.encode_low_mid(images, fast=fast)
+    low, mid = offline.encode_until(images, "mid", fast=fast)
     assert torch.equal(low, full.low) and torch.equal(mid, full.mid)
+    (only_low,) = offline.encode_until(images, "low", fast=fast)
+    assert torch.equal(only_low, full.low)
+
+
+def test_tuned_mid_stage_starts_as_the_frozen_encoder_and_feeds_the_tuned_high_one(offline, features, tmp_path):
+    visual, text = features
+    with pytest.raises(GraspclipError, match="tune_mid needs tune_high"):
+        small_model(offline).set_training_options(tune_mid=True)
+    plain, tuned = small_model(offline), small_model(offline)
+    tuned.set_training_options(tune_high=True, tune_mid=True)
+    with torch.no_grad():  # copies of the encoder's own low -> mid -> high stages: the same model at first
+        assert torch.equal(tuned.mid_stage(visual.low), visual.mid)
+        a, b = plain.forward_features(visual, text), tuned.forward_features(visual, text)
+    assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
+    assert {id(p) for p in tuned.mid_stage.parameters()} <= {id(p) for p in tuned.trainable_parameters()}
+    tuned.train()
+    tuned.forward_features(visual, text)["quality"].sum().backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in tuned.mid_stage.parameters())
+    with torch.no_grad():
+        for p in tuned.mid_stage.parameters():
+            p.add_(0.01)
+        changed = tuned.eval().forward_features(visual, text)["quality"]
+    assert not torch.allclose(changed, b["quality"])  # the tuned mid level reaches the maps (via the high stages too)
+    tuned.save_pretrained(tmp_path / "m")
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m", encoder=offline)
+    assert loaded.config.tune_mid
+    with torch.no_grad():
+        assert torch.equal(loaded.forward_features(visual, text)["quality"], changed)
 
 
 def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):

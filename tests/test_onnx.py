@@ -80,23 +80,26 @@ def test_onnx_runtime_finds_the_same_grasps_as_pytorch(exported, torch_model):
     assert compared == len(SCENES) * len(INSTRUCTIONS)
 
 
-def test_a_tuned_model_runs_its_tuned_stages_once_in_the_visual_graph(tmp_path):
-    """tune_high: the visual graph gives the tuned high level and the fusion graph takes it as it is
-    (running the tuned stages again there, or never, would change the maps)."""
+@pytest.mark.parametrize("options", [{"tune_high": True}, {"tune_high": True, "tune_mid": True}],
+                         ids=["high", "mid-and-high"])
+def test_a_tuned_model_runs_its_tuned_stages_once_in_the_visual_graph(tmp_path, options):
+    """tune_high (and tune_mid): the visual graph gives the tuned levels and the fusion graph takes them
+    as they are (running the tuned stages again there, or never, would change the maps)."""
     import torch
 
     from graspclip.onnx.export import export_onnx
 
     model = tiny_model_copy()
-    model.set_training_options(tune_high=True)
+    model.set_training_options(**options)
     with torch.no_grad():
-        for p in model.high_stage.parameters():
+        for p in [p for m in (model.mid_stage, model.high_stage) if m is not None for p in m.parameters()]:
             p.add_(0.01)  # away from the frozen stages, so the two high levels differ
     model.eval()
     onnx_model = OnnxGraspModel.load(export_onnx(model, tmp_path / "tuned"), threads=1)
     image = example_array("kitchen")
     enc_t, enc_o = model.encode_image(image), onnx_model.encode_image(image)
     assert np.abs(enc_t.visual.high.numpy() - enc_o.visual[2]).max() < 1e-4
+    assert np.abs(enc_t.visual.mid.numpy() - enc_o.visual[1]).max() < 1e-4
     for text in INSTRUCTIONS:
         (_, mt), (_, mo) = (model.predict(enc_t, text, return_maps=True),
                             onnx_model.predict(enc_o, text, return_maps=True))

@@ -13,6 +13,8 @@ METHOD_NAMES = ("graspclip", "tag", "clip+tag", "og+tag", "cliport-s", "cog-only
 # decoder, heads and grasp_loss around another fusion), so these weigh or shape the same loss terms.
 SHARED_MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma")
 # The others, and why the benchmark refuses them: each would train some networks differently from the rest.
+_TUNES_ENCODER = ("it trains part of the visual encoder, which every method of the paper keeps frozen; the "
+                  "benchmark compares the methods on the same frozen features")
 UNSHARED_MODEL_OPTIONS = {
     "target_weight": "it adds an auxiliary target-part head that no method of the paper has, trained on the "
                      "task's target parts, which TAG's task-agnostic target does not have",
@@ -22,8 +24,8 @@ UNSHARED_MODEL_OPTIONS = {
                    "and TAG's language-free fusion has no sentence to drive",
     "mid_fag": "it adds a FAG block to Task-Oriented Fusion's coarse stage, which CLIPort-S replaces and "
                "TAG's language-free fusion has no words to drive",
-    "tune_high": "it trains part of the visual encoder, which every method of the paper keeps frozen; the "
-                 "benchmark compares the methods on the same frozen features",
+    "tune_high": _TUNES_ENCODER,
+    "tune_mid": _TUNES_ENCODER,
     "decoding": "it resets a saved (--init) model's decoding to the preset's; the benchmark trains fresh "
                 "models, which decode as the preset does",
     "input_size": "the benchmark's input size is its --preset's, the same for every method; the option "

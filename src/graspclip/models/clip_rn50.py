@@ -100,19 +100,21 @@ class ClipResNetVisual(nn.Module):
         self.register_buffer("mean", torch.tensor(CLIP_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(CLIP_STD).view(1, 3, 1, 1), persistent=False)
 
-    def high_stage(self) -> nn.Module:
-        """A copy of layer4 (mid -> high), for ``tune_high``."""
-        return copy.deepcopy(self.trunk.layer4)
+    def stage_copy(self, level: str) -> nn.Module:
+        """A copy of the stages that end at ``level`` ("mid": layer2 and layer3, "high": layer4), for
+        a model that tunes its own (``tune_mid``, ``tune_high``)."""
+        t = self.trunk
+        return copy.deepcopy(nn.Sequential(t.layer2, t.layer3) if level == "mid" else t.layer4)
 
-    def forward_mid(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(low, mid) only, skipping layer4: a model with ``tune_high`` has its own."""
+    def forward_until(self, images: torch.Tensor, level: str) -> tuple[torch.Tensor, ...]:
+        """The levels up to ``level`` ("low" or "mid"), skipping the layers after it."""
         t = self.trunk
         low = t.layer1(t.stem((images - self.mean) / self.std))
-        return low, t.layer3(t.layer2(low))
+        return (low,) if level == "low" else (low, t.layer3(t.layer2(low)))
 
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""
-        low, mid = self.forward_mid(images)
+        low, mid = self.forward_until(images, "mid")
         return VisualFeatures(low=low, mid=mid, high=self.trunk.layer4(mid))
 
 

@@ -82,6 +82,7 @@ class ModelConfig:
     ground_skip: bool = False  # the sentence also gates the coarse stage's /16 skip (fusion.SkipGate)
     mid_fag: bool = False  # a FAG block also on the coarse stage's fused /16 map (fusion.TaskOrientedFusion)
     tune_high: bool = False  # train a copy of the encoder's mid -> high stages (encoders.TunedStage; frozen: the paper's)
+    tune_mid: bool = False  # also train a copy of its low -> mid stages (needs tune_high; frozen: the paper's)
 
     def __post_init__(self) -> None:
         for name in _TUPLE_FIELDS:
@@ -129,6 +130,8 @@ class ModelConfig:
         for kind, dim in ((coarse, self.high_dim), (fine, self.stage_dims[0])):
             if kind == "fag" and dim % self.num_heads:
                 fail(f"num_heads {self.num_heads} must divide the FAG width {dim}")
+        if self.tune_mid and not self.tune_high:
+            fail("tune_mid needs tune_high (the tuned mid level feeds the tuned high stages)")
         if min(self.beta, self.gamma, self.angle_pos_weight) < 0:
             fail("beta, gamma and angle_pos_weight must be >= 0")
         try:

@@ -19,6 +19,7 @@ from .features import VisualFeatures
 
 TIMM_NAME = "tf_efficientnet_lite0"
 FEATURE_INDICES = (1, 3, 4)  # timm feature levels at strides 4, 16 and 32 (low, mid, high)
+LEVELS = ("low", "mid", "high")
 # The TF-ported Lite weights expect inputs in [-1, 1]: (x - 0.5) / 0.5 (see REFERENCES.md).
 INPUT_MEAN = 0.5
 INPUT_STD = 0.5
@@ -106,25 +107,29 @@ class EfficientNetLite0(nn.Module):
         names = self.body.feature_info.module_name()  # e.g. ['blocks.1', 'blocks.4', 'blocks.6']
         return tuple(int(n.split(".")[1]) for n in names)
 
-    def high_stage(self) -> nn.Module:
-        """A copy of the stages between the mid and high levels (mid -> high), for ``tune_high``."""
-        _, mid, high = self._level_blocks()
-        return copy.deepcopy(nn.Sequential(*self.body.blocks[mid + 1:high + 1]))
+    def stage_copy(self, level: str) -> nn.Module:
+        """A copy of the stages that end at ``level`` ("mid": low -> mid, "high": mid -> high), for a
+        model that tunes its own (``tune_mid``, ``tune_high``)."""
+        ends = dict(zip(LEVELS, self._level_blocks()))
+        start = LEVELS[LEVELS.index(level) - 1]
+        return copy.deepcopy(nn.Sequential(*self.body.blocks[ends[start] + 1:ends[level] + 1]))
 
     def _normalise(self, images: torch.Tensor) -> torch.Tensor:
         x = (images - self.mean) / self.std
         return x.contiguous(memory_format=torch.channels_last) if self.channels_last else x
 
-    def forward_mid(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(low, mid) only, skipping the stages after mid: a model with ``tune_high`` has its own."""
-        low_at, mid_at, _ = self._level_blocks()
+    def forward_until(self, images: torch.Tensor, level: str) -> tuple[torch.Tensor, ...]:
+        """The levels up to ``level`` ("low": (low,), "mid": (low, mid)), skipping the stages after
+        it: a model that tunes those stages has its own."""
+        stop = dict(zip(LEVELS, self._level_blocks()))
         body = self.body
         x = body.bn1(body.conv_stem(self._normalise(images)))
-        for i, block in enumerate(body.blocks[:mid_at + 1]):
+        out = []
+        for i, block in enumerate(body.blocks[:stop[level] + 1]):
             x = block(x)
-            if i == low_at:
-                low = x
-        return low.contiguous(), x.contiguous()
+            if i in (stop["low"], stop["mid"]):
+                out.append(x.contiguous())
+        return tuple(out)
 
     def forward(self, images: torch.Tensor) -> VisualFeatures:
         """``images`` (B, 3, H, W) in [0, 1]."""

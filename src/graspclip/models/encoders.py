@@ -67,12 +67,13 @@ class FrozenEncoder(nn.Module):
         return (self._inference_visual() if fast else self.visual)(images)
 
     @torch.no_grad()
-    def encode_low_mid(self, images: torch.Tensor, fast: bool = False) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """(low, mid) without the stages after mid, where the backbone can stop there (its
-        ``forward_mid``); None where it cannot. For a model that tunes its own (``tune_high``)."""
+    def encode_until(self, images: torch.Tensor, level: str, fast: bool = False) -> tuple[torch.Tensor, ...] | None:
+        """The levels up to ``level`` ("low" or "mid") without the stages after it, where the backbone
+        can stop there (its ``forward_until``); None where it cannot. For a model that tunes its own
+        stages (``tune_mid``, ``tune_high``)."""
         visual = self._inference_visual() if fast else self.visual
-        stop = getattr(visual, "forward_mid", None)
-        return None if stop is None else stop(images)
+        stop = getattr(visual, "forward_until", None)
+        return None if stop is None else stop(images, level)
 
     def _inference_visual(self) -> nn.Module:
         # Kept outside the module tree (not a submodule): state_dict, parameters() and the cache's
@@ -89,14 +90,15 @@ class FrozenEncoder(nn.Module):
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         return self.text(validate_instructions(instructions))
 
-    def high_stage(self) -> "TunedStage":
-        """A trainable copy of the visual backbone's stages from the mid to the high level, with its
-        pre-trained weights (``tune_high``): mid -> high, as the frozen backbone computes it."""
-        make = getattr(self.visual, "high_stage", None)
+    def tuned_stage(self, level: str) -> "TunedStage":
+        """A trainable copy of the visual backbone's stages that end at ``level`` ("mid": low -> mid,
+        for ``tune_mid``; "high": mid -> high, for ``tune_high``), with their pre-trained weights, so
+        that it starts computing what the frozen backbone computes."""
+        make = getattr(self.visual, "stage_copy", None)
         if make is None:
-            raise GraspclipError(f"tune_high: the visual backbone {type(self.visual).__name__} cannot hand out "
-                                 "its mid-to-high stages")
-        return TunedStage(make())
+            raise GraspclipError(f"tune_{level}: the visual backbone {type(self.visual).__name__} cannot hand out "
+                                 f"its stages that end at the {level} level")
+        return TunedStage(make(level))
 
 
 class TunedStage(nn.Module):

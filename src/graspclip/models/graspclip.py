@@ -52,7 +52,7 @@ class ImageEncoding:
 
     visual: VisualFeatures
     transform: LetterboxTransform
-    high_tuned: bool = False  # visual.high already comes from a model's tuned stages (tune_high)
+    high_tuned: bool = False  # visual's upper levels already come from a model's tuned stages (tune_high, tune_mid)
 
 
 def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOrientedFusion:
@@ -77,7 +77,8 @@ class GraspCLIP(nn.Module):
         self.codec = config.codec_obj
         self.encoder = encoder if encoder is not None else create_encoder(config.encoder, **config.encoder_options)
         self.fusion = fusion(config, self.encoder)
-        self.high_stage = self.encoder.high_stage() if config.tune_high else None
+        self.mid_stage = self.encoder.tuned_stage("mid") if config.tune_mid else None
+        self.high_stage = self.encoder.tuned_stage("high") if config.tune_high else None
         self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
                                     self.codec.num_bins, target_head=config.target_weight > 0)
         label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
@@ -91,7 +92,8 @@ class GraspCLIP(nn.Module):
     def set_training_options(self, **options) -> "GraspCLIP":
         """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
         model); a target_weight or object_weight > 0, or ground_skip, on a model without that head
-        or gate (or mid_fag's block) adds a fresh one, and tune_high a trainable copy of the encoder's mid -> high stages.
+        or gate (or mid_fag's block) adds a fresh one, tune_high a trainable copy of the encoder's mid -> high
+        stages and tune_mid one of its low -> mid stages.
         ``decoding="preset"`` resets the codec's decode-only fields (maps.DECODE_FIELDS) to the
         preset's current values: they are not learned, so an older model may take newer ones.
         ``input_size`` feeds the same network another image size (``ModelConfig.resized``: maps and
@@ -114,13 +116,16 @@ class GraspCLIP(nn.Module):
         self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0,
                                 mid_fag=self.config.mid_fag)
         if self.config.tune_high and self.high_stage is None:  # starts as the frozen stages: no jump
-            self.high_stage = self.encoder.high_stage().to(self.device)
+            self.high_stage = self.encoder.tuned_stage("high").to(self.device)
+        if self.config.tune_mid and self.mid_stage is None:
+            self.mid_stage = self.encoder.tuned_stage("mid").to(self.device)
         kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)
         self.label_kernel = None if kernel is None else kernel.to(self.device)
         return self
 
     def trainable_parameters(self) -> list[nn.Parameter]:
-        modules = (self.fusion, self.decoder) + ((self.high_stage,) if self.high_stage is not None else ())
+        tuned = tuple(m for m in (self.mid_stage, self.high_stage) if m is not None)
+        modules = (self.fusion, self.decoder) + tuned
         return [p for m in modules for p in m.parameters()]
 
     def trainable_state_dict(self) -> dict[str, torch.Tensor]:
@@ -134,16 +139,16 @@ class GraspCLIP(nn.Module):
         return self.encoder.encode_visual(images.to(self.device), fast=fast)
 
     def encode_visual_for_fusion(self, images: torch.Tensor, fast: bool = False) -> VisualFeatures:
-        """The features ``forward_features`` takes as they are (``high_tuned`` with tune_high): the
-        frozen ones, or with tune_high the frozen low and mid levels (the encoder stops at mid where
-        it can) and this model's tuned high level."""
+        """The features ``forward_features`` takes as they are (``high_tuned`` with tuned stages): the
+        frozen ones, or with tune_high (and tune_mid) the frozen levels below the tuned stages (the
+        encoder stops there where it can) and this model's tuned levels above them."""
         if self.high_stage is None:
             return self.encode_visual(images, fast=fast)
-        low_mid = self.encoder.encode_low_mid(images.to(self.device), fast=fast)
-        if low_mid is None:  # a backbone that cannot stop at mid: its high level is computed, then replaced
-            return self.tune_high(self.encode_visual(images, fast=fast))
-        low, mid = low_mid
-        return VisualFeatures(low, mid, self.high_stage(mid))
+        levels = self.encoder.encode_until(images.to(self.device), "low" if self.mid_stage is not None else "mid",
+                                           fast=fast)
+        if levels is None:  # a backbone that cannot stop early: its upper levels are computed, then replaced
+            return self.tuned_features(self.encode_visual(images, fast=fast))
+        return self._tuned(levels[0], levels[1] if len(levels) > 1 else None)
 
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
@@ -169,9 +174,15 @@ class GraspCLIP(nn.Module):
         self._text_cache.clear()
 
     # ---- network --------------------------------------------------------------------------
-    def tune_high(self, visual: VisualFeatures) -> VisualFeatures:
-        """The frozen encoder's features with the high level from this model's tuned stages (tune_high)."""
-        return VisualFeatures(visual.low, visual.mid, self.high_stage(visual.mid))
+    def tuned_features(self, visual: VisualFeatures) -> VisualFeatures:
+        """The frozen encoder's features with the levels this model's tuned stages recompute: the high
+        level (tune_high), from a mid level that tune_mid recomputes from the low one."""
+        return self._tuned(visual.low, visual.mid)
+
+    def _tuned(self, low: torch.Tensor, mid: torch.Tensor | None) -> VisualFeatures:
+        if self.mid_stage is not None:
+            mid = self.mid_stage(low)
+        return VisualFeatures(low, mid, self.high_stage(mid))
 
     def forward_features(self, visual: VisualFeatures, text: TextFeatures,
                          grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False) -> dict[str, torch.Tensor]:
@@ -181,7 +192,7 @@ class GraspCLIP(nn.Module):
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
         if self.high_stage is not None and not high_tuned:  # the tuned stages replace the frozen high level
-            visual = self.tune_high(visual)
+            visual = self.tuned_features(visual)
         fused = self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels)
         if OBJECT_HEAD in fused and self.training:  # a training signal only: predict and export skip it
@@ -248,7 +259,7 @@ class GraspCLIP(nn.Module):
                                      "has none; encode it with this model")
         untuned = [i for i, enc in enumerate(out) if self.high_stage is not None and not enc.high_tuned]
         if untuned:
-            visual = self.tune_high(VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned]))
+            visual = self.tuned_features(VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned]))
             for row, i in enumerate(untuned):
                 out[i] = ImageEncoding(visual[row], out[i].transform, high_tuned=True)
         return out
