@@ -530,3 +530,17 @@ def test_resizing_the_cpu_preset_to_320_gives_the_datasets_pixel_lengths():
         (full.max_width, full.jaw_height, full.peak_min_distance))
     assert (codec.quality_sigma, codec.width_sigma) == (PRESETS["cpu"]["codec"]["quality_sigma"],
                                                          PRESETS["cpu"]["codec"]["width_sigma"])
+
+
+def test_tuned_stages_inference_form_matches_and_follows_the_weights(offline, features):
+    visual, _ = features
+    model = small_model(offline)
+    model.set_training_options(tune_high=True, tune_mid=True)
+    model.eval()
+    with torch.no_grad():
+        for stage, x in ((model.mid_stage, visual.low), (model.high_stage, visual.mid)):
+            torch.testing.assert_close(stage(x, fast=True), stage(x), rtol=1e-3, atol=1e-4)
+            for p in stage.parameters():
+                p.add_(0.01)  # as an optimiser step would: the folded copy must not go stale
+            torch.testing.assert_close(stage(x, fast=True), stage(x), rtol=1e-3, atol=1e-4)
+    assert not any(k.startswith(("mid_stage._inference", "high_stage._inference")) for k in model.state_dict())

@@ -13,6 +13,7 @@ they run under ``no_grad``, and they stay in eval mode even when the parent mode
 from __future__ import annotations
 
 import contextlib
+import copy
 from typing import Callable, Sequence
 
 import torch
@@ -120,8 +121,28 @@ class TunedStage(nn.Module):
                 m.eval()
         return self
 
-    def forward(self, mid: torch.Tensor) -> torch.Tensor:
-        return self.stage(mid)
+    def forward(self, x: torch.Tensor, fast: bool = False) -> torch.Tensor:
+        """``fast`` (prediction, eval mode): through an inference form of the stages, BatchNorm folded
+        into the convs and channels-last, as the frozen encoder's ``for_inference``; the same output
+        within float rounding. Rebuilt whenever the weights changed (an optimiser step, a load)."""
+        if not fast or self.training:
+            return self.stage(x)
+        return self._inference_stage()(x.contiguous(memory_format=torch.channels_last)).contiguous()
+
+    def _inference_stage(self) -> nn.Module:
+        from .runtime import fold_batchnorm
+
+        # Kept outside the module tree (not a submodule), so state_dict and parameters() see only the
+        # trainable stages. Tensor versions grow with every in-place update, so a stale copy shows.
+        params = list(self.stage.parameters())
+        key = (params[0].device, params[0].dtype, tuple(p._version for p in params)) if params else None
+        built = self.__dict__.get("_inference_form")
+        if built is None or built[0] != key:
+            with torch.no_grad():
+                fast = copy.deepcopy(self.stage).eval()
+                fold_batchnorm(fast)
+            built = self.__dict__["_inference_form"] = (key, fast.to(memory_format=torch.channels_last))
+        return built[1]
 
 
 # ---- registry -------------------------------------------------------------------------------

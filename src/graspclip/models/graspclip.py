@@ -147,8 +147,9 @@ class GraspCLIP(nn.Module):
         levels = self.encoder.encode_until(images.to(self.device), "low" if self.mid_stage is not None else "mid",
                                            fast=fast)
         if levels is None:  # a backbone that cannot stop early: its upper levels are computed, then replaced
-            return self.tuned_features(self.encode_visual(images, fast=fast))
-        return self._tuned(levels[0], levels[1] if len(levels) > 1 else None)
+            visual = self.encode_visual(images, fast=fast)
+            return self._tuned(visual.low, visual.mid, fast=fast)
+        return self._tuned(levels[0], levels[1] if len(levels) > 1 else None, fast=fast)
 
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
@@ -179,10 +180,10 @@ class GraspCLIP(nn.Module):
         level (tune_high), from a mid level that tune_mid recomputes from the low one."""
         return self._tuned(visual.low, visual.mid)
 
-    def _tuned(self, low: torch.Tensor, mid: torch.Tensor | None) -> VisualFeatures:
+    def _tuned(self, low: torch.Tensor, mid: torch.Tensor | None, fast: bool = False) -> VisualFeatures:
         if self.mid_stage is not None:
-            mid = self.mid_stage(low)
-        return VisualFeatures(low, mid, self.high_stage(mid))
+            mid = self.mid_stage(low, fast=fast)
+        return VisualFeatures(low, mid, self.high_stage(mid, fast=fast))
 
     def forward_features(self, visual: VisualFeatures, text: TextFeatures,
                          grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False) -> dict[str, torch.Tensor]:
@@ -259,7 +260,8 @@ class GraspCLIP(nn.Module):
                                      "has none; encode it with this model")
         untuned = [i for i, enc in enumerate(out) if self.high_stage is not None and not enc.high_tuned]
         if untuned:
-            visual = self.tuned_features(VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned]))
+            frozen = VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned])
+            visual = self._tuned(frozen.low, frozen.mid, fast=True)
             for row, i in enumerate(untuned):
                 out[i] = ImageEncoding(visual[row], out[i].transform, high_tuned=True)
         return out
