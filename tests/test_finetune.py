@@ -214,3 +214,8 @@ def test_validation_uses_the_val_side_where_a_split_has_one(cornell, generated, 
     assert validation_side(config(tmp_path, "a", tmp_path / "ocid", split="unique")) == "val"
     assert validation_side(config(tmp_path, "b", cornell)) == "test"
     assert validation_side(config(tmp_path, "c", generated, split="scene")) == "test"
+    other_seed = dict(split="scene", val_data=str(generated))
+    assert validation_side(config(tmp_path, "d", generated, **other_seed)) == "test"
+    assert validation_side(config(tmp_path, "e", generated, val_side="train", **other_seed).validate()) == "train"
+    with pytest.raises(GraspclipError, match="--val-side train needs --val-data"):
+        config(tmp_path, "f", generated, split="scene", val_side="train").validate()

@@ -92,8 +92,8 @@ VALIDATION_SIDES = ("val", "test")  # validate on a split's val side where it ha
 
 
 def validation_side(cfg: TrainConfig) -> str:
-    if cfg.val_data:  # another dataset (seed): its whole split is unseen, so its test side is used
-        return "test"
+    if cfg.val_data:  # another dataset (seed): its whole split is unseen (test side unless --val-side)
+        return cfg.val_side
     return _own_validation_side(cfg)
 
 

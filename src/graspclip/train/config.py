@@ -46,6 +46,7 @@ DEFAULT_LOG_EVERY = 10
 DEFAULT_CHECKPOINT_EVERY = 200
 Device = Literal["auto", "cpu", "cuda"]
 DEVICES: tuple[str, ...] = typing.get_args(Device)
+ValidationSide = Literal["test", "train"]  # of --val-data's split (another seed: both unseen)
 LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup_steps, then cosine decay to 0
 # ModelConfig fields a run may set through model_options, also on an --init model (they change
 # the loss, add an auxiliary head or a trainable copy of encoder stages (tune_high, tune_mid), or the input size
@@ -64,8 +65,8 @@ SUMMARY_FILE = "summary.json"
 BEST_DIR = "best"  # the model with the best validation success
 FINAL_DIR = "final"  # the model after the last step
 
-RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "val_data", "eval_every", "eval_samples", "log_every",
-                            "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
+RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "val_data", "val_side", "eval_every", "eval_samples",
+                            "log_every", "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
 _PATH_FIELDS = ("data", "out", "init", "cache", "mix_data", "val_data")
 _SPLIT_HELP = f"{', '.join(SPLITS)}, or an imported dataset's own (image_wise, ...)"
 
@@ -116,6 +117,9 @@ class TrainConfig:
     val_data: str | None = _running(None, metavar="DIR",
                                     help="validate on this dataset's split test side (another seed) instead of "
                                          "--data's, so RUN/best is never picked on the test side")
+    val_side: ValidationSide = _running("test", help="with --val-data: the side of its split to validate on; "
+                                        "every side of another seed is unseen, and a generated dataset's train "
+                                        "side has four times the scenes of its test side (less noisy choices)")
     eval_every: int = _running(DEFAULT_EVAL_EVERY, range=_NATURAL,
                                help="validate every N steps and at the end (0: only at the end)")
     eval_samples: int | None = _running(None, range=_POSITIVE,
@@ -165,6 +169,9 @@ class TrainConfig:
             problem = _split_problem(self.mix_data, self.mix_split, "--mix-data", "--mix-split")
             if problem:
                 fail(problem)
+        if self.val_side != "test" and not self.val_data:
+            fail(f"--val-side {self.val_side} needs --val-data DIR: a run's own data is validated on its "
+                 "val or test side, never on the side it trains on")
         if self.val_data:
             from ..data.format import MANIFEST
 
