@@ -95,12 +95,11 @@ class EfficientNetLite0(nn.Module):
         the ordinary (contiguous) layout. The original keeps its state dict, which the feature
         cache's key fingerprints.
         """
-        from .runtime import fold_batchnorm
+        from .runtime import folded_channels_last
 
-        fast = copy.deepcopy(self).eval()
-        fold_batchnorm(fast.body)
+        fast = folded_channels_last(self)
         fast.channels_last = True
-        return fast.to(memory_format=torch.channels_last)
+        return fast
 
     def _level_blocks(self) -> tuple[int, int, int]:
         """Indices in ``body.blocks`` of the stages that end at the low, mid and high levels."""

@@ -13,7 +13,6 @@ they run under ``no_grad``, and they stay in eval mode even when the parent mode
 from __future__ import annotations
 
 import contextlib
-import copy
 from typing import Callable, Sequence
 
 import torch
@@ -130,7 +129,7 @@ class TunedStage(nn.Module):
         return self._inference_stage()(x.contiguous(memory_format=torch.channels_last)).contiguous()
 
     def _inference_stage(self) -> nn.Module:
-        from .runtime import fold_batchnorm
+        from .runtime import folded_channels_last
 
         # Kept outside the module tree (not a submodule), so state_dict and parameters() see only the
         # trainable stages. Tensor versions grow with every in-place update, so a stale copy shows.
@@ -138,10 +137,7 @@ class TunedStage(nn.Module):
         key = (params[0].device, params[0].dtype, tuple(p._version for p in params)) if params else None
         built = self.__dict__.get("_inference_form")
         if built is None or built[0] != key:
-            with torch.no_grad():
-                fast = copy.deepcopy(self.stage).eval()
-                fold_batchnorm(fast)
-            built = self.__dict__["_inference_form"] = (key, fast.to(memory_format=torch.channels_last))
+            built = self.__dict__["_inference_form"] = (key, folded_channels_last(self.stage))
         return built[1]
 
 

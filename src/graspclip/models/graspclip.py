@@ -148,8 +148,8 @@ class GraspCLIP(nn.Module):
                                            fast=fast)
         if levels is None:  # a backbone that cannot stop early: its upper levels are computed, then replaced
             visual = self.encode_visual(images, fast=fast)
-            return self._tuned(visual.low, visual.mid, fast=fast)
-        return self._tuned(levels[0], levels[1] if len(levels) > 1 else None, fast=fast)
+            return self.tuned_features(visual.low, visual.mid, fast=fast)
+        return self.tuned_features(levels[0], levels[1] if len(levels) > 1 else None, fast=fast)
 
     def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
@@ -175,12 +175,10 @@ class GraspCLIP(nn.Module):
         self._text_cache.clear()
 
     # ---- network --------------------------------------------------------------------------
-    def tuned_features(self, visual: VisualFeatures) -> VisualFeatures:
-        """The frozen encoder's features with the levels this model's tuned stages recompute: the high
-        level (tune_high), from a mid level that tune_mid recomputes from the low one."""
-        return self._tuned(visual.low, visual.mid)
-
-    def _tuned(self, low: torch.Tensor, mid: torch.Tensor | None, fast: bool = False) -> VisualFeatures:
+    def tuned_features(self, low: torch.Tensor, mid: torch.Tensor | None, fast: bool = False) -> VisualFeatures:
+        """The features with the levels this model's tuned stages recompute from the frozen ones: the
+        high level (tune_high), from a mid level that tune_mid recomputes from ``low`` (``mid`` may then
+        be None). ``fast``: the stages' inference form (``TunedStage.forward``)."""
         if self.mid_stage is not None:
             mid = self.mid_stage(low, fast=fast)
         return VisualFeatures(low, mid, self.high_stage(mid, fast=fast))
@@ -193,7 +191,7 @@ class GraspCLIP(nn.Module):
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
         if self.high_stage is not None and not high_tuned:  # the tuned stages replace the frozen high level
-            visual = self.tuned_features(visual)
+            visual = self.tuned_features(visual.low, visual.mid)
         fused = self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels)
         if OBJECT_HEAD in fused and self.training:  # a training signal only: predict and export skip it
@@ -261,7 +259,7 @@ class GraspCLIP(nn.Module):
         untuned = [i for i, enc in enumerate(out) if self.high_stage is not None and not enc.high_tuned]
         if untuned:
             frozen = VisualFeatures.cat([out[i].visual.to(self.device) for i in untuned])
-            visual = self._tuned(frozen.low, frozen.mid, fast=True)
+            visual = self.tuned_features(frozen.low, frozen.mid, fast=True)
             for row, i in enumerate(untuned):
                 out[i] = ImageEncoding(visual[row], out[i].transform, high_tuned=True)
         return out

@@ -60,3 +60,15 @@ def fold_batchnorm(module: nn.Module) -> int:
             setattr(parent, bn_name, nn.Sequential(*rest) if rest else nn.Identity())
             folded += 1
     return folded
+
+
+def folded_channels_last(module: nn.Module) -> nn.Module:
+    """An eval-mode copy of ``module`` with its BatchNorms folded (:func:`fold_batchnorm`) in
+    channels-last layout: the inference form of frozen or tuned backbone stages. At one thread their
+    depthwise convs are memory-bound, and channels-last spares oneDNN a reorder of every activation."""
+    import copy
+
+    with torch.no_grad():
+        fast = copy.deepcopy(module).eval()
+        fold_batchnorm(fast)
+    return fast.to(memory_format=torch.channels_last)
