@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from graspclip.data.splits import (SPLITS, TEST_FRACTION, Partition, SceneObjects, assign_samples,
-                                   count_sides, make_partition, plan_scenes)
+                                   count_sides, make_partition, object_sample_targets, plan_scenes,
+                                   scene_samples)
 
 N_CATEGORIES = 28
 TASK_NAMES = [f"t{k:02d}" for k in range(37)] + ["handover"]
@@ -130,3 +131,21 @@ def test_leakage_rules_and_balance_over_many_scenes():
     for split, c in count_sides(samples).items():
         share = c["test"] / (c["train"] + c["test"])
         assert abs(share - TEST_FRACTION) < 0.03, (split, c)
+
+
+def test_an_object_sample_targets_every_object_of_the_named_category():
+    # "use the fork to eat" with two forks on the table: either fork serves, so both are targets;
+    # a fork without grasps for a task is not a target of that task.
+    cats = ("fork", "mug", "fork")
+    valid = frozenset({(0, "eat"), (2, "eat"), (2, "handover"), (1, "drink"), (1, "handover")})
+    assert object_sample_targets(dict(enumerate(cats)), valid) == [
+        ("eat", [0, 2]), ("handover", [2]), ("drink", [1]), ("handover", [1])]
+    scene = SceneObjects(0, frozenset(), ("fork_00", "mug_00", "fork_01"), cats, valid)
+    samples = scene_samples(scene, Partition((), (), ()))
+    objects = {(s["kind"], s["task"]): s["objects"] for s in samples if s["kind"] == "object" and s["task"] == "eat"}
+    assert objects == {("object", "eat"): [0, 2]}
+    assert len([s for s in samples if s["kind"] == "object"]) == 4  # one per (category, task), not per object
+    assert {s["task"]: s["objects"] for s in samples if s["kind"] == "task_only"}["handover"] == [1, 2]
+    # unique categories: one sample per (object, task), as before
+    single = object_sample_targets({0: "fork", 1: "mug"}, {(0, "eat"), (1, "drink")})
+    assert single == [("eat", [0]), ("drink", [1])]

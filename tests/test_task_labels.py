@@ -150,3 +150,16 @@ def test_reading_an_interrupted_commit_writes_nothing(ocid_ds):
     assert store.load(ocid_ds).annotations[0]["grasps"][0]["tasks"] == ["drink"]  # the committed state
     assert DatasetReader(ocid_ds).verify_all() > 0
     assert tree() == before and (pending / store.COMMIT_MARK).exists()  # the journal is the edit's to finish
+
+
+def test_labelled_object_samples_target_every_object_of_the_category():
+    from graspclip.data.importers.derive import _task_samples
+
+    line = {"scene": 3, "objects": [{"index": 0, "category": "mug"}, {"index": 1, "category": "bowl"},
+                                    {"index": 2, "category": "mug"}],
+            "tasks": [{"object": 0, "task": "drink"}, {"object": 1, "task": "handover"},
+                      {"object": 2, "task": "drink"}]}
+    rows = _task_samples(line, {"multiple": "train"})
+    assert [(r["kind"], r["task"], r["objects"]) for r in rows] == [
+        ("object", "drink", [0, 2]), ("object", "handover", [1]), ("task_only", "drink", [0, 2]),
+        ("task_only", "handover", [1])]

@@ -34,7 +34,7 @@ from ..errors import DataError
 from ..viz import png_bytes
 
 FORMAT_VERSION = 1  # bump when a reader of the previous version could misread the files
-GENERATOR_VERSION = "1.0"  # bump when the same seed would give different scenes or splits
+GENERATOR_VERSION = "1.1"  # bump when the same seed would give different scenes or splits
 
 MANIFEST = "manifest.json"
 ANNOTATIONS = "annotations.jsonl"

@@ -144,10 +144,30 @@ class SceneObjects:
     valid: frozenset[tuple[int, str]]  # (object index, task) pairs with at least one valid grasp
 
 
+def object_sample_targets(categories: Mapping[int, str], valid: Iterable[tuple[int, str]]) -> list[tuple[str, list[int]]]:
+    """(task, target objects) of a scene's object samples: one per (category, task) with valid
+    grasps, in the order of each category's first object, then of the tasks; the targets are every
+    object of the category with grasps for the task. ``categories`` maps object index -> category;
+    ``valid`` holds (object index, task) pairs."""
+    valid = set(valid)
+    tasks = sorted({t for _, t in valid})
+    order = sorted(categories)
+    out = []
+    for c in dict.fromkeys(categories[o] for o in order):
+        same = [o for o in order if categories[o] == c]
+        for t in tasks:
+            objs = [o for o in same if (o, t) in valid]
+            if objs:
+                out.append((t, objs))
+    return out
+
+
 def scene_samples(scene: SceneObjects, partition: Partition) -> list[dict]:
     """The samples of one scene with their side in each split that uses them.
 
-    Object samples: one per (object, task) with valid grasps. Task-only samples: one per task with
+    Object samples: one per (category, task) with valid grasps; an instruction names a category, not
+    an instance, so its targets are every object of that category with valid grasps for the task
+    (two forks: either one serves "use the fork to eat"). Task-only samples: one per task with
     valid grasps on some object; their targets are all those objects. Each sample is a dict with
     ``scene, kind, task, objects, splits`` (split -> side, only for the splits that use it).
     A scene on the train side of a split it cannot serve (it holds something that split holds
@@ -160,10 +180,8 @@ def scene_samples(scene: SceneObjects, partition: Partition) -> list[dict]:
         raise ValueError(f"scene {scene.index} tests unknown splits {sorted(unknown)}")
     tasks = sorted({t for _, t in scene.valid})
     drafts: list[tuple[str, str, list[int]]] = []
-    for o in range(len(scene.instance_ids)):
-        for t in tasks:
-            if (o, t) in scene.valid:
-                drafts.append(("object", t, [o]))
+    for task, objs in object_sample_targets(dict(enumerate(scene.categories)), scene.valid):
+        drafts.append(("object", task, objs))
     for t in tasks:
         drafts.append(("task_only", t, sorted(o for o, t2 in scene.valid if t2 == t)))
 

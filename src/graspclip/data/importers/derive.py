@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+from ..splits import object_sample_targets
 from ..store import KIND_OBJECT, KIND_TASK_ONLY, TASK_KINDS, Dataset, records, require_imported
 
 
@@ -54,12 +55,15 @@ def _scene_sides(samples: list[dict], scene: int) -> dict[str, str]:
 
 
 def _task_samples(line: dict, splits: dict[str, str]) -> list[dict]:
-    rows = []
+    """Object samples as a generated dataset's (:func:`~graspclip.data.splits.object_sample_targets`),
+    then one task-only sample per task."""
+    cats = {o["index"]: o["category"] for o in line["objects"]}
+    valid = [(entry["object"], entry["task"]) for entry in line["tasks"]]
+    rows = [{"scene": line["scene"], "kind": KIND_OBJECT, "task": task, "objects": objs, "splits": dict(splits)}
+            for task, objs in object_sample_targets({o: cats[o] for o, _ in valid}, valid)]
     by_task: dict[str, list[int]] = {}
-    for entry in line["tasks"]:
-        rows.append({"scene": line["scene"], "kind": KIND_OBJECT, "task": entry["task"], "objects": [entry["object"]],
-                     "splits": dict(splits)})
-        by_task.setdefault(entry["task"], []).append(entry["object"])
+    for o, task in valid:
+        by_task.setdefault(task, []).append(o)
     for task, objs in by_task.items():
         rows.append({"scene": line["scene"], "kind": KIND_TASK_ONLY, "task": task, "objects": sorted(objs),
                      "splits": dict(splits)})
