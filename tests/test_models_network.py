@@ -170,7 +170,8 @@ def test_config_json_round_trip_and_presets():
 
 
 @pytest.mark.parametrize("bad", [dict(map_size=100), dict(input_size=100, map_size=50), dict(fusion=("cog", "x")),
-                                 dict(fusion=()), dict(num_heads=5), dict(beta=-1.0)])
+                                 dict(fusion=()), dict(num_heads=5), dict(beta=-1.0),
+                                 dict(rank_weight=-0.1)])
 def test_config_validation(bad):
     with pytest.raises(GraspclipError, match="config|fusion"):
         ModelConfig.from_preset("cpu", **bad)
@@ -334,6 +335,41 @@ def test_target_head_is_trained_only_when_asked():
     total, parts = plain.loss(out, targets)
     assert "target" in parts and torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"]
                                                 + 2.0 * parts["target"])
+
+
+def test_rank_loss_rewards_the_argmax_on_any_grasp_pixel():
+    from graspclip.models.decoder import rank_loss
+
+    target = torch.zeros(3, 1, 4, 4)
+    target[0, 0, 0, 0] = target[0, 0, 3, 3] = 1.0  # two grasps (two forks)
+    target[1, 0, 1, 1] = 0.5
+    logits = torch.zeros(3, 1, 4, 4)  # the third image has no grasp: left out of the mean
+
+    def with_peak(r, c, image=0):
+        x = logits.clone()
+        x[image, 0, r, c] = 10.0
+        return rank_loss(x, target)
+
+    assert with_peak(0, 0) < with_peak(2, 1)  # a peak on a grasp beats one on another object
+    assert torch.isclose(with_peak(0, 0), with_peak(3, 3))  # either grasp pixel may take the mass
+    flat = rank_loss(logits, target)  # uniform map: -log(2/16) and -log(1/16), averaged
+    assert torch.isclose(flat, -(np.log(2 / 16) + np.log(1 / 16)) / 2 * torch.ones(()), atol=1e-6)
+    assert with_peak(0, 0, image=2) == flat  # the grasp-less image does not count
+    assert rank_loss(logits, torch.zeros_like(target)) == 0.0
+
+
+def test_rank_weight_adds_the_rank_term_to_the_loss_only_when_asked(offline, features):
+    model = GraspCLIP(ModelConfig.from_preset("cpu", encoder="random"))
+    with torch.no_grad():
+        visual = model.encode_visual(torch.rand(1, 3, 224, 224))
+    out = model.forward_features(visual, model.encode_text(["hand me the mug"]))
+    targets = empty_targets(1, 112)
+    targets["quality"][0, 0, 50, 60] = 1.0
+    total, parts = model.loss(out, targets)
+    assert "rank" not in parts
+    model.set_training_options(rank_weight=0.5)
+    total2, parts2 = model.loss(out, targets)
+    assert torch.isclose(total2, total + 0.5 * parts2["rank"]) and parts2["rank"] > 0
 
 
 def test_decoding_preset_refreshes_only_decode_fields():

@@ -11,7 +11,7 @@ METHOD_NAMES = ("graspclip", "tag", "clip+tag", "og+tag", "cliport-s", "cog-only
 
 # Loss options every network takes alike: the seven networks are GraspCLIP, or CLIPortS (GraspCLIP's
 # decoder, heads and grasp_loss around another fusion), so these weigh or shape the same loss terms.
-SHARED_MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma")
+SHARED_MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "rank_weight")
 # The others, and why the benchmark refuses them: each would train some networks differently from the rest.
 _TUNES_ENCODER = ("it trains part of the visual encoder, which every method of the paper keeps frozen; the "
                   "benchmark compares the methods on the same frozen features")

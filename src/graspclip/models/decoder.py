@@ -107,9 +107,26 @@ def angle_rows_target(targets: dict[str, torch.Tensor], grasp: torch.Tensor, num
     return rows
 
 
+def rank_loss(q_logit: torch.Tensor, q_target: torch.Tensor) -> torch.Tensor:
+    """Spatial cross-entropy of the quality map: -log of the softmax mass (over every pixel of an
+    image) on its grasp pixels (quality target > 0), averaged over the images that have any.
+
+    The per-pixel BCE scores each pixel alone, but the top-1 grasp is the map's argmax: a wrong
+    object's peak only loses if it is lower than every right one. This term makes the pixels compete,
+    as CLIPort trains its pick map; any grasp pixel may take the mass (either of two forks)."""
+    logp = F.log_softmax(q_logit.flatten(1).float(), dim=1)
+    pos = q_target.flatten(1) > 0
+    has = pos.any(dim=1)
+    if not has.any():
+        return q_logit.sum() * 0.0
+    mass = torch.logsumexp(logp.masked_fill(~pos, float("-inf")), dim=1)
+    return -mass[has].mean()
+
+
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
                angle_pos_weight: float, label_kernel: torch.Tensor | None = None,
-               target_weight: float = 0.0, object_weight: float = 0.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+               target_weight: float = 0.0, object_weight: float = 0.0,
+               rank_weight: float = 0.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """beta * BCE(quality) + gamma * BCE(angle) + BCE(width), all on logits
     (+ ``target_weight`` * BCE(target) with the auxiliary target head).
 
@@ -133,6 +150,8 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
 
     Object (``object_weight``): BCE over every pixel of the coarse-stage head against the share of
     each of its cells on a target object (the map-size mask, area-averaged to the head's size).
+
+    Rank (``rank_weight``): :func:`rank_loss` on the quality logits.
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)
@@ -159,4 +178,8 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
         obj = F.binary_cross_entropy_with_logits(logit, F.adaptive_avg_pool2d(targets[OBJECT_HEAD], logit.shape[-2:]))
         total = total + object_weight * obj
         parts[OBJECT_HEAD] = obj.detach()
+    if rank_weight > 0:
+        rank = rank_loss(q_logit, q_target)
+        total = total + rank_weight * rank
+        parts["rank"] = rank.detach()
     return total, parts

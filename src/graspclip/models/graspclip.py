@@ -215,7 +215,7 @@ class GraspCLIP(nn.Module):
                                      f"{head} masks (a dataset with instance and part masks is needed)")
         c = self.config
         return grasp_loss(outputs, targets, c.beta, c.gamma, c.angle_pos_weight, self.label_kernel, c.target_weight,
-                          c.object_weight)
+                          c.object_weight, c.rank_weight)
 
     def encode_targets(self, grasps: Sequence[Sequence[Grasp]]) -> dict[str, torch.Tensor]:
         """Batched target maps (through this model's codec) for grasps in *input* pixels."""
