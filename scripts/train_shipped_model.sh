@@ -9,7 +9,8 @@
 # labels and the auxiliary target-part head; phase 2 decays the learning rate; phase 3 (Study 5) feeds
 # the same network 320-px images instead of 224 and continues it at that size; phase 4 (Study 8) adds a
 # trainable copy of the encoder's /32 stages (tune_high) and a second dataset of 4500 scenes; phase 5
-# (Study 9) continues phase 4's best with a longer, lower cosine on the same mixture.
+# (Study 9) continues phase 4's best with a longer, lower cosine on the same mixture; phase 6 (Study 14)
+# continues phase 5's best on generator 1.1's labels with the rank term (rank_weight=0.6).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -22,7 +23,8 @@ COMMON=(--data data/main --split scene --batch-size 8 --val-data data/val --eval
 $G data generate --out data/main --scenes 1500 --seed 0 --workers 2 --no-progress
 $G data generate --out data/val --scenes 200 --seed 1 --workers 2 --no-progress
 $G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-progress
-$G data generate --out data/extra --scenes 4500 --seed 5 --workers 2 --no-progress  # more training scenes (phases 4-5)
+$G data generate --out data/extra --scenes 4500 --seed 5 --workers 2 --no-progress  # more training scenes (phases 4-6)
+$G data generate --out data/val2 --scenes 200 --seed 3 --workers 2 --no-progress  # phase 6's decision
 # Phases 1 and 2 were trained on the labels of the generator before 2026-12-17's dense labels
 # (commit 8a431a4 makes that data: ten labels per instance; docs/training.md, Study 4). Their runs
 # record those datasets' content hashes, so on today's data a finished phase is kept as it is, and
@@ -55,16 +57,21 @@ train_phase training/study8-data-tune --init training/study5-320/best --steps 20
 train_phase training/study9-long --init training/study8-data-tune/best --steps 3000 --lr 5e-5 --lr-schedule cosine \
    --schedule-steps 3000 --warmup-steps 100 --seed 5 --model-option tune_high=true --mix-data data/extra \
    --mix-ratio 0.75 --eval-samples 600 --threads 1 --checkpoint-every 200 --log-every 10
-# 7. Ship phase 5's best validation checkpoint (step 2500: 78.8 % on data/val against the old model's
-#    73.7 %, paired +5.2 [+1.6, +8.4]; docs/training.md, Study 9).
+# 7. Phase 6 (Study 14): from phase 5's best, generator 1.1's labels, the rank term at 0.6, cosine
+#    5e-5 -> 0 over 1500 steps, seed 7, one thread.
+train_phase training/study14-rank-dose --init training/study9-long/best --steps 1500 --lr 5e-5 --lr-schedule cosine \
+   --schedule-steps 1500 --warmup-steps 100 --seed 7 --model-option tune_high=true --model-option rank_weight=0.6 \
+   --mix-data data/extra --mix-ratio 0.75 --eval-samples 600 --threads 1 --checkpoint-every 100 --log-every 10
+# 8. Ship phase 6's best validation checkpoint (step 1500), decided on data/val2's scene train side:
+#    paired +3.6 points [+1.9, +5.4] over phase 5's best, wrong objects -3.9 (docs/training.md, Study 14).
 mkdir -p src/graspclip/assets/model
-cp training/study9-long/best/config.json training/study9-long/best/model.safetensors src/graspclip/assets/model/
-cp training/study9-long/metrics.csv src/graspclip/assets/model/training_log.csv
-# 8. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study14-rank-dose/best/config.json training/study14-rank-dose/best/model.safetensors src/graspclip/assets/model/
+cp training/study14-rank-dose/metrics.csv src/graspclip/assets/model/training_log.csv
+# 9. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 9. Does it listen? The two probes on fresh scenes, and its speed.
+# 10. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
-$PY benchmarks/bench_predict.py --threads 1 --model training/study5-320/best src/graspclip/assets/model  # beside the model before
+$PY benchmarks/bench_predict.py --threads 1 --model training/study9-long/best src/graspclip/assets/model  # beside the model before
