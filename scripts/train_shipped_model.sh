@@ -10,7 +10,8 @@
 # the same network 320-px images instead of 224 and continues it at that size; phase 4 (Study 8) adds a
 # trainable copy of the encoder's /32 stages (tune_high) and a second dataset of 4500 scenes; phase 5
 # (Study 9) continues phase 4's best with a longer, lower cosine on the same mixture; phase 6 (Study 14)
-# continues phase 5's best on generator 1.1's labels with the rank term (rank_weight=0.6).
+# continues phase 5's best on generator 1.1's labels with the rank term (rank_weight=0.6); phase 7 (Study
+# 16) puts the rank term on Study 10's model, which also tunes the encoder's /16 stages (tune_mid).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -25,6 +26,7 @@ $G data generate --out data/val --scenes 200 --seed 1 --workers 2 --no-progress
 $G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-progress
 $G data generate --out data/extra --scenes 4500 --seed 5 --workers 2 --no-progress  # more training scenes (phases 4-6)
 $G data generate --out data/val2 --scenes 200 --seed 3 --workers 2 --no-progress  # phase 6's decision
+$G data generate --out data/val4 --scenes 400 --seed 6 --workers 2 --no-progress  # phase 7's decision
 # Phases 1 and 2 were trained on the labels of the generator before 2026-12-17's dense labels
 # (commit 8a431a4 makes that data: ten labels per instance; docs/training.md, Study 4). Their runs
 # record those datasets' content hashes, so on today's data a finished phase is kept as it is, and
@@ -62,16 +64,23 @@ train_phase training/study9-long --init training/study8-data-tune/best --steps 3
 train_phase training/study14-rank-dose --init training/study9-long/best --steps 1500 --lr 5e-5 --lr-schedule cosine \
    --schedule-steps 1500 --warmup-steps 100 --seed 7 --model-option tune_high=true --model-option rank_weight=0.6 \
    --mix-data data/extra --mix-ratio 0.75 --eval-samples 600 --threads 1 --checkpoint-every 100 --log-every 10
-# 8. Ship phase 6's best validation checkpoint (step 1500), decided on data/val2's scene train side:
-#    paired +3.6 points [+1.9, +5.4] over phase 5's best, wrong objects -3.9 (docs/training.md, Study 14).
+# 8. Phase 7 (Study 16): Study 10's best (tune_high and tune_mid, `training/study10-mid-lr/best`, kept in
+#    git: that run trained on generator 1.0's data, which today's generator no longer makes) with phase
+#    6's recipe: the rank term at 0.6, cosine 5e-5 -> 0 over 1500 steps, seed 7, two threads.
+train_phase training/study16-rank-mid --init training/study10-mid-lr/best --steps 1500 --lr 5e-5 \
+   --lr-schedule cosine --schedule-steps 1500 --warmup-steps 100 --seed 7 --model-option tune_high=true \
+   --model-option tune_mid=true --model-option rank_weight=0.6 --mix-data data/extra --mix-ratio 0.75 \
+   --eval-samples 600 --threads 2 --checkpoint-every 100 --log-every 10
+# 9. Ship phase 7's best validation checkpoint (step 1500), decided on data/val4's scene train side:
+#    paired +2.7 points [+1.4, +4.0] over phase 6's best, wrong objects -3.0 (docs/training.md, Study 16).
 mkdir -p src/graspclip/assets/model
-cp training/study14-rank-dose/best/config.json training/study14-rank-dose/best/model.safetensors src/graspclip/assets/model/
-cp training/study14-rank-dose/metrics.csv src/graspclip/assets/model/training_log.csv
-# 9. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study16-rank-mid/best/config.json training/study16-rank-mid/best/model.safetensors src/graspclip/assets/model/
+cp training/study16-rank-mid/metrics.csv src/graspclip/assets/model/training_log.csv
+# 10. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 10. Does it listen? The two probes on fresh scenes, and its speed.
+# 11. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
-$PY benchmarks/bench_predict.py --threads 1 --model training/study9-long/best src/graspclip/assets/model  # beside the model before
+$PY benchmarks/bench_predict.py --threads 1 --model training/study14-rank-dose/best src/graspclip/assets/model  # beside the model before
