@@ -13,22 +13,28 @@ from pathlib import Path
 from typing import Sequence
 
 import torch
+from safetensors.torch import load_file
 
 from ..errors import GraspclipError
-from .graspclip import GraspCLIP
+from .config import ModelConfig
+from .graspclip import CONFIG_NAME, WEIGHTS_NAME, GraspCLIP
+from .serialization import check_saved_model
 
 
 def average_models(directories: Sequence[str | Path]) -> GraspCLIP:
     """The model whose trainable weights are the mean of those saved in ``directories``."""
     if len(directories) < 2:
         raise GraspclipError(f"averaging needs at least two models, got {len(directories)}")
-    models = [GraspCLIP.from_pretrained(d) for d in directories]
-    first = models[0]
-    for directory, model in zip(directories[1:], models[1:]):
-        if model.config.to_json() != first.config.to_json():
+    first = GraspCLIP.from_pretrained(directories[0])  # checks its files and that they fit its config
+    states = [first.trainable_state_dict()]
+    for directory in directories[1:]:
+        directory = check_saved_model(directory)
+        if ModelConfig.from_json((directory / CONFIG_NAME).read_text(encoding="utf-8")).to_json() != first.config.to_json():
             raise GraspclipError(f"{directory} has another config than {directories[0]}; only runs of one "
                                  "recipe from one init can be averaged")
-    states = [m.trainable_state_dict() for m in models]
+        states.append(load_file(str(directory / WEIGHTS_NAME)))  # same config: the same weight names
+    if any(s.keys() != states[0].keys() for s in states):
+        raise GraspclipError("the models' weight files hold different weights; save them again")
     mean = {}
     for name, tensor in states[0].items():
         if tensor.is_floating_point():
