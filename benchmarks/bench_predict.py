@@ -2,7 +2,7 @@
 
     python benchmarks/bench_predict.py                 # cpu preset, offline encoder, 640x480 image
     python benchmarks/bench_predict.py --model DIR     # a saved model instead
-    python benchmarks/bench_predict.py --model A B     # two models side by side, interleaved
+    python benchmarks/bench_predict.py --model A B     # two models side by side, call by call
     python benchmarks/bench_predict.py --preset paper --repeats 10
 
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
@@ -33,23 +33,29 @@ WARMUP = 5
 INSTRUCTION = "use the mug to pour water"
 
 
-def timed(fn, repeats: int) -> tuple[float, float]:
-    """(median, 90th percentile) milliseconds of ``fn()``."""
+def timed(fns: list, repeats: int) -> list[tuple[float, float]]:
+    """(median, 90th percentile) milliseconds of each of ``fns``, called in turns (one call of each
+    per round), so that a load that comes and goes hits every one alike."""
     for _ in range(WARMUP):
-        fn()
-    samples = []
+        for fn in fns:
+            fn()
+    samples = [[] for _ in fns]
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        samples.append(1000.0 * (time.perf_counter() - start))
-    samples.sort()
-    return statistics.median(samples), samples[min(len(samples) - 1, int(0.9 * len(samples)))]
+        for fn, times in zip(fns, samples):
+            start = time.perf_counter()
+            fn()
+            times.append(1000.0 * (time.perf_counter() - start))
+    out = []
+    for times in samples:
+        times.sort()
+        out.append((statistics.median(times), times[min(len(times) - 1, int(0.9 * len(times)))]))
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", nargs="+", help="save_pretrained directories (default: a fresh model); "
-                        "several are timed in turns, row by row, so machine load hits them alike")
+                        "several are timed in turns, call by call, so machine load hits them alike")
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--encoder", default="offline")
     parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
@@ -72,9 +78,9 @@ def main() -> None:
     with torch.inference_mode():
         rows = {name: model_rows(model, image) for name, model in models.items()}
         results = {name: {} for name in models}
-        for row in next(iter(rows.values())):  # one row for every model before the next row
-            for name in models:
-                results[name][row] = timed(rows[name][row], args.repeats)
+        for row in next(iter(rows.values())):  # one row for every model, call by call, before the next row
+            for name, result in zip(models, timed([rows[name][row] for name in models], args.repeats)):
+                results[name][row] = result
 
     print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
           f"{os.cpu_count()} CPUs | torch {torch.__version__}, {torch.get_num_threads()} threads | "

@@ -5,7 +5,8 @@
 
 Per wrong-object pick (``graspclip.failures``): is the picked object of a target's category (a label
 that names one of two forks), of a category that affords the task, or neither; and at which rank of the
-top 5 the first successful grasp is. Also counts the dataset's object samples whose category has another
+top 5 the first successful grasp is; and the commonest (target category, picked category) pairs, to tell
+objects that look alike from tasks read wrong. Also counts the dataset's object samples whose category has another
 object in the scene with valid grasps for the same task (generator 1.0's ambiguous labels).
 """
 
@@ -45,6 +46,7 @@ def main(argv=None) -> int:
     p.add_argument("--side", default="train")
     p.add_argument("--limit", type=int, default=1000)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--pairs", type=int, default=15, help="how many of the commonest category pairs to list")
     args = p.parse_args(argv)
 
     import torch
@@ -65,7 +67,7 @@ def main(argv=None) -> int:
     n_obj, n_amb = ambiguous_object_samples(ds.reader)
     print(f"{args.data}: {n_amb} of {n_obj} object samples name a category with another valid object for the task")
     loader = DataLoader(Subset(ds, evenly_spaced(len(ds), args.limit)), batch_size=8, collate_fn=collate_grasp_batch)
-    onto, modes, causes, ranks = load_ontology(), Counter(), Counter(), Counter()
+    onto, modes, causes, ranks, pairs = load_ontology(), Counter(), Counter(), Counter(), Counter()
     with torch.inference_mode():
         for batch in loader:
             encs = input_encodings(model, batch["image"], None, batch.get("letterbox"))
@@ -85,12 +87,17 @@ def main(argv=None) -> int:
                 cause = ("same category as a target" if picked in {t["category"] for t in meta["targets"]} else
                          "affords the task" if onto.affordance_table[picked].get(meta["task"]) else "does not afford it")
                 causes[(meta["kind"], cause)] += 1
+                wanted = "/".join(sorted({t["category"] for t in meta["targets"]}))
+                pairs[(wanted, picked, meta["task"], meta["kind"], cause)] += 1
                 ranks[next((k + 1 for k, h in enumerate(ranked) if grasp_success(h, gts)), None)] += 1
     print(f"{sum(modes.values())} samples: " + ", ".join(f"{m} {v}" for m, v in modes.most_common()))
     for (kind, cause), v in sorted(causes.items()):
         print(f"  wrong object, {kind} instruction, picked object {cause}: {v}")
     print("  rank of the first successful grasp among the top 5 (None: none): "
           + ", ".join(f"{k}: {v}" for k, v in sorted(ranks.items(), key=lambda kv: (kv[0] is None, kv[0] or 0))))
+    print("  commonest wrong picks (target categories -> picked category, task, instruction kind, cause):")
+    for (wanted, picked, task, kind, cause), v in pairs.most_common(args.pairs):
+        print(f"    {v:3d}  {wanted} -> {picked}  ({task}, {kind}, {cause})")
     return 0
 
 

@@ -200,6 +200,21 @@ def test_target_masks_cover_the_needed_parts_of_the_targets(ref):
     assert bool((flat[index[:, 0]] > 0).all())  # every angle label sits on a grasp pixel
 
 
+def test_category_maps_name_each_objects_category_and_nothing_off_them(ref):
+    ds = GraspDataset(ref, "scene", "test", image_size=REF_SIZE, map_size=REF_SIZE // 2, with_masks=True,
+                      category_mask=True)
+    names = list(ds.reader.ontology.categories)
+    for i in range(min(len(ds), 4)):
+        item = ds[i]
+        cats, inst = item["maps"]["category"].numpy(), item["instance"].numpy()[1::2, 1::2]  # PIL nearest: odd pixels
+        objects = ds.reader.annotations[item["meta"]["scene"]]["objects"]
+        assert cats.shape == (REF_SIZE // 2, REF_SIZE // 2) and cats.dtype == np.int64
+        assert (cats[inst < 0] == -1).all()
+        on = inst >= 0
+        expected = np.array([names.index(objects[k]["category"]) for k in inst[on]])
+        assert (cats[on] == expected).all() and on.any()
+
+
 def test_object_masks_cover_the_targets_and_only_them(ref):
     ds = GraspDataset(ref, "scene", "test", image_size=REF_SIZE, map_size=REF_SIZE // 2, with_masks=True,
                       object_mask=True, target_mask=True)

@@ -531,6 +531,36 @@ def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
     assert loaded.config.object_weight == 0.5 and loaded.fusion.object_head is not None
 
 
+def test_category_head_is_a_training_signal_on_v_high(offline, features, tmp_path):
+    from graspclip.ontology import load_ontology
+
+    visual, text = features
+    model = small_model(offline)
+    model.set_training_options(category_weight=0.5)
+    model.train()
+    out = model.forward_features(visual, text)
+    classes = len(load_ontology().categories)
+    assert out["category"].shape == (2, classes, 2, 2)  # v_high: stride 32 of the 64-px input
+    targets = empty_targets(2, 32)
+    with pytest.raises(GraspclipError, match="category masks"):
+        model.loss(out, targets)
+    targets["category"] = torch.full((2, 32, 32), -1, dtype=torch.long)
+    total, parts = model.loss(out, targets)
+    assert float(parts["category"]) == 0.0  # no object anywhere: nothing to classify
+    targets["category"][:, :16, :16] = 3  # one object in each image's first cell
+    total, parts = model.loss(out, targets)
+    expected = -torch.log_softmax(out["category"][:, :, 0, 0], dim=1)[:, 3].mean()
+    assert torch.isclose(parts["category"], expected, atol=1e-6)
+    assert torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"] + 0.5 * parts["category"])
+    total.backward()
+    assert model.fusion.project_high[0].weight.grad.abs().sum() > 0  # it teaches the /32 map v_high reads
+    model.eval()
+    assert "category" not in model.forward_features(visual, text)  # predict and export never see it
+    model.save_pretrained(tmp_path / "m")
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m")
+    assert loaded.config.category_weight == 0.5 and loaded.fusion.category_head is not None
+
+
 def test_resized_model_predicts_grasps_of_the_same_size_in_original_pixels(offline, tmp_path):
     from graspclip.maps import INPUT_PIXEL_FIELDS
 

@@ -9,7 +9,9 @@ Each item is a dict::
                  ``sparse_angle``: "angle_index" (M,) instead of "angle", see GraspMapCodec.encode;
                  ``target_mask``: also "target" (1, h, w), the share of each map pixel on a part
                  the instruction means, see graspclip.data.regions; ``object_mask``: also
-                 "object" (1, h, w), the share on a target object, any part)
+                 "object" (1, h, w), the share on a target object, any part; ``category_mask``:
+                 also "category" (h, w) int64, each map pixel's object category in the
+                 ontology's order, -1 off the objects, see graspclip.data.regions.category_map)
     meta         dict: sample_id, scene, scene_id, kind, task, template_id, target_instance,
                  target_category, targets, augment (what was applied)
     instance     int64 (H, W), object index or -1          (with_masks)
@@ -103,7 +105,7 @@ class GraspDataset(Dataset):
                  codec: GraspMapCodec | None = None, templates: str = "train", seed: int = 0,
                  augment: Augment | None = None, with_masks: bool = False, with_depth: bool = False,
                  verify: bool = True, fit: str = "stretch", sparse_angle: bool = False,
-                 target_mask: bool = False, object_mask: bool = False) -> None:
+                 target_mask: bool = False, object_mask: bool = False, category_mask: bool = False) -> None:
         self.reader = DatasetReader(root, verify=verify)
         self.split, self.side, self.templates, self.seed = split, side, templates, seed
         self.items = self.reader.select(split, side)
@@ -113,15 +115,16 @@ class GraspDataset(Dataset):
         self.augment = augment
         self.with_masks, self.with_depth = with_masks, with_depth
         self.sparse_angle, self.target_mask, self.object_mask = sparse_angle, target_mask, object_mask
+        self.category_mask = category_mask
         self.epoch = 0
         check_choice(templates, TEMPLATE_SETS, "template set")
         check_choice(fit, FITS, "fit")
         if fit == "letterbox" and self.image_size is not None and self.image_size[0] != self.image_size[1]:
             raise GraspclipError(f"fit='letterbox' pads to a square; image_size {self.image_size} is not one")
         self.fit = fit
-        if with_masks or target_mask or object_mask:
+        if with_masks or target_mask or object_mask or category_mask:
             self._require_files(MASK_FILES, "with_masks" if with_masks else "target_mask" if target_mask
-                                else "object_mask")
+                                else "object_mask" if object_mask else "category_mask")
         if with_depth:
             self._require_files((DEPTH_FILE,), "with_depth")
 
@@ -149,7 +152,8 @@ class GraspDataset(Dataset):
         sample = self.reader.sample(s, instruction_rng(self.seed, s["id"], self._epoch_key()), self.templates)
         image = self.reader.rgb(s["scene"])
         grasps: list[Grasp] = list(sample.grasps)
-        need_labels = self.with_masks or ((self.target_mask or self.object_mask) and self.map_size is not None)
+        need_labels = self.with_masks or ((self.target_mask or self.object_mask or self.category_mask)
+                                          and self.map_size is not None)
         labels = [self.reader.instance_seg(s["scene"]), self.reader.part_seg(s["scene"])] if need_labels else []
         depth = self.reader.depth(s["scene"]) if self.with_depth else None
         applied = None
@@ -195,6 +199,12 @@ class GraspDataset(Dataset):
                 objects = target_object_mask(labels[0], sample.meta)
                 share = _resize(objects.astype(np.float32), self.map_size, nearest=False)
                 item["maps"]["object"] = torch.from_numpy(np.clip(share, 0.0, 1.0))[None]
+            if self.category_mask:
+                from .regions import category_map
+
+                cats = category_map(labels[0], self.reader.annotations[s["scene"]]["objects"],
+                                    self.reader.ontology.categories)
+                item["maps"]["category"] = torch.from_numpy(_resize(cats, self.map_size, nearest=True))
         if self.with_masks:
             item["instance"] = torch.from_numpy(labels[0].astype(np.int64))
             item["part"] = torch.from_numpy(labels[1].astype(np.int64))

@@ -1,7 +1,8 @@
 """The pixels an instruction means: its target objects, and on them the parts its task needs.
 
 One home for the question "is this pixel on the right object / the right part?", asked by the
-auxiliary target-mask loss (training) and by the failure modes of an evaluation.
+auxiliary target-mask loss (training) and by the failure modes of an evaluation; and for "which
+category is this pixel?", asked by the auxiliary category loss.
 """
 
 from __future__ import annotations
@@ -15,6 +16,14 @@ def needed_parts(ontology, category: str, task: str | None) -> tuple[str, ...] |
     if task is None or ontology is None or category not in ontology.categories:
         return None
     return ontology.affordance(category, task) or None
+
+
+def category_map(instance: np.ndarray, objects: list[dict], categories) -> np.ndarray:
+    """(H, W) int64: each pixel's object category as an index into ``categories`` (the ontology's
+    order), -1 off every object and on an object of a category ``categories`` does not hold."""
+    order = {name: i for i, name in enumerate(categories)}
+    lookup = np.array([order.get(o["category"], -1) for o in objects] + [-1], np.int64)
+    return lookup[np.where((instance >= 0) & (instance < len(objects)), instance, len(objects))]
 
 
 def target_object_mask(instance: np.ndarray, meta: dict) -> np.ndarray:

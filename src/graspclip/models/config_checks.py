@@ -26,7 +26,7 @@ MODEL_RANGES: dict[str, tuple[float, float]] = {
     "stage_dims": (1, MAX_CHANNELS), "num_heads": (1, MAX_HEADS), "ffn_ratio": (1, MAX_FFN_RATIO),
     "decoder_dims": (1, MAX_CHANNELS), "decoder_upsample": (1, MAX_UPSAMPLE),
     "beta": (0, INF), "gamma": (0, INF), "angle_pos_weight": (0, INF), "angle_label_sigma": (0, INF),
-    "target_weight": (0, INF), "object_weight": (0, INF), "rank_weight": (0, INF),
+    "target_weight": (0, INF), "object_weight": (0, INF), "category_weight": (0, INF), "rank_weight": (0, INF),
 }
 # field -> (shortest, longest) for the variable-length tuples.
 MODEL_LENGTHS: dict[str, tuple[int, int]] = {"fusion": (1, 2), "decoder_dims": (1, MAX_DECODER_STAGES),

@@ -19,7 +19,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..maps import circular_kernel
-from .fusion import OBJECT_HEAD, group_norm
+from .fusion import CATEGORY_HEAD, OBJECT_HEAD, group_norm
 
 HEADS = ("quality", "angle", "width")
 TARGET_HEAD = "target"  # optional auxiliary head: the pixels of the parts the instruction means (training signal)
@@ -123,10 +123,25 @@ def rank_loss(q_logit: torch.Tensor, q_target: torch.Tensor) -> torch.Tensor:
     return -mass[has].mean()
 
 
+def category_loss(logit: torch.Tensor, category: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy of the category head (B, C, h, w) against map-size category labels (B, H, W)
+    (-1: no object), area-averaged to the head's cells: each cell's target is the share of its
+    object pixels in each category, and a cell counts by its share of object pixels, so the
+    background costs nothing and a cell half on a knife counts half."""
+    classes = logit.shape[1]
+    onehot = F.one_hot(category.clamp(min=-1) + 1, classes + 1).permute(0, 3, 1, 2).to(logit.dtype)
+    share = F.adaptive_avg_pool2d(onehot, logit.shape[-2:])[:, 1:]  # (B, C, h, w), background dropped
+    weight = share.sum(dim=1)  # (B, h, w): the cell's share on some object
+    if not bool((weight > 0).any()):
+        return logit.sum() * 0.0
+    ce = -(share * F.log_softmax(logit, dim=1)).sum(dim=1) / weight.clamp(min=1e-6)
+    return (weight * ce).sum() / weight.sum()
+
+
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
                angle_pos_weight: float, label_kernel: torch.Tensor | None = None,
                target_weight: float = 0.0, object_weight: float = 0.0,
-               rank_weight: float = 0.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+               rank_weight: float = 0.0, category_weight: float = 0.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """beta * BCE(quality) + gamma * BCE(angle) + BCE(width), all on logits
     (+ ``target_weight`` * BCE(target) with the auxiliary target head).
 
@@ -152,6 +167,8 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     each of its cells on a target object (the map-size mask, area-averaged to the head's size).
 
     Rank (``rank_weight``): :func:`rank_loss` on the quality logits.
+
+    Category (``category_weight``): :func:`category_loss` on the v_high head.
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)
@@ -178,6 +195,10 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
         obj = F.binary_cross_entropy_with_logits(logit, F.adaptive_avg_pool2d(targets[OBJECT_HEAD], logit.shape[-2:]))
         total = total + object_weight * obj
         parts[OBJECT_HEAD] = obj.detach()
+    if category_weight > 0 and CATEGORY_HEAD in outputs:
+        cat = category_loss(outputs[CATEGORY_HEAD], targets[CATEGORY_HEAD])
+        total = total + category_weight * cat
+        parts[CATEGORY_HEAD] = cat.detach()
     if rank_weight > 0:
         rank = rank_loss(q_logit, q_target)
         total = total + rank_weight * rank

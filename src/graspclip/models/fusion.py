@@ -31,6 +31,7 @@ from .features import TextFeatures, VisualFeatures
 GROUNDING_KINDS = ("cog", "fag", "none")
 NORM_GROUPS = 8  # GroupNorm, not BatchNorm: the paper trains with batch size 1
 OBJECT_HEAD = "object"  # optional auxiliary head on v_cog: the target objects (training signal)
+CATEGORY_HEAD = "category"  # optional auxiliary head on v_high: every object's category (training signal)
 GATE_INIT = 0.0  # the paper's alpha: attention branches start switched off
 
 
@@ -216,12 +217,15 @@ class TaskOrientedFusion(nn.Module):
     ``object_head``: a 1 x 1 conv on v_cog, trained on the target objects' masks, so the coarse
     stage, where the language first meets the image, is told which object is meant (training
     signal only; off for the paper's models).
+    ``category_classes`` > 0: a 1 x 1 conv on v_high (``CATEGORY_HEAD``), trained on every object's
+    category, whatever the words, so the /32 map the sentence gate reads learns to tell look-alike
+    tools apart (training signal only; off for the paper's models).
     """
 
     def __init__(self, fusion: Sequence[str], visual_channels: tuple[int, int, int], sentence_dim: int,
                  token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int,
                  text_norm: bool = False, ground_skip: bool = False, object_head: bool = False,
-                 mid_fag: bool = False):
+                 mid_fag: bool = False, category_classes: int = 0):
         super().__init__()
         low_ch, mid_ch, high_ch = visual_channels
         coarse, fine = normalise_fusion(fusion)
@@ -234,10 +238,12 @@ class TaskOrientedFusion(nn.Module):
         self.lang = lang  # what add_options needs to build a gate or block later
         self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
         self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
-        self.object_head = None
-        self.add_options(ground_skip=ground_skip, object_head=object_head, mid_fag=mid_fag)
+        self.object_head = self.category_head = None
+        self.add_options(ground_skip=ground_skip, object_head=object_head, mid_fag=mid_fag,
+                         category_classes=category_classes)
 
-    def add_options(self, ground_skip: bool, object_head: bool, mid_fag: bool = False) -> None:
+    def add_options(self, ground_skip: bool, object_head: bool, mid_fag: bool = False,
+                    category_classes: int = 0) -> None:
         """Add the optional modules that are asked for and missing (fresh, so a trained model can
         take them on); never removes one."""
         device = self.project_high[0].weight.device
@@ -246,6 +252,8 @@ class TaskOrientedFusion(nn.Module):
             self.coarse.skip_gate = SkipGate(mid_ch, self.lang["sentence_dim"], self.lang["text_norm"]).to(device)
         if object_head and self.object_head is None:
             self.object_head = nn.Conv2d(self.coarse.up.up[0].out_channels, 1, 1).to(device)
+        if category_classes > 0 and self.category_head is None:
+            self.category_head = nn.Conv2d(self.project_high[0].out_channels, category_classes, 1).to(device)
         if mid_fag and self.coarse.skip_grounding is None:
             self.coarse.skip_grounding = make_grounding("fag", self.coarse.up.conv[0].out_channels,
                                                         **self.lang).to(device)
@@ -257,4 +265,6 @@ class TaskOrientedFusion(nn.Module):
         out = {"v_high": v_high, "v_cog": v_cog, "v_fag": v_fag}
         if self.object_head is not None:
             out[OBJECT_HEAD] = self.object_head(v_cog)
+        if self.category_head is not None:
+            out[CATEGORY_HEAD] = self.category_head(v_high)
         return out

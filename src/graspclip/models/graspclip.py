@@ -29,7 +29,7 @@ from .config import ModelConfig
 from .decoder import HEADS, TARGET_HEAD, GraspDecoder, circular_label_kernel, grasp_loss
 from .encoders import FrozenEncoder, create_encoder
 from .features import TextFeatures, VisualFeatures
-from .fusion import OBJECT_HEAD, TaskOrientedFusion
+from .fusion import CATEGORY_HEAD, OBJECT_HEAD, TaskOrientedFusion
 from .instructions import validate_instructions
 from ..fileio import write_text_atomic
 from .serialization import check_saved_model, save_safetensors_atomic
@@ -60,7 +60,15 @@ def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOri
     return TaskOrientedFusion(config.fusion, encoder.channels, encoder.sentence_dim, encoder.token_dim,
                               config.high_dim, config.stage_dims, config.num_heads, config.ffn_ratio,
                               text_norm=config.text_norm, ground_skip=config.ground_skip,
-                              object_head=config.object_weight > 0, mid_fag=config.mid_fag)
+                              object_head=config.object_weight > 0, mid_fag=config.mid_fag,
+                              category_classes=category_classes(config))
+
+
+def category_classes(config: ModelConfig) -> int:
+    """The category head's outputs: the ontology's categories with a category loss, else none."""
+    from ..ontology import load_ontology
+
+    return len(load_ontology().categories) if config.category_weight > 0 else 0
 
 
 # Builds the module between the encoders and the decoder; it returns {"v_fag": map} as TaskOrientedFusion does.
@@ -91,7 +99,7 @@ class GraspCLIP(nn.Module):
 
     def set_training_options(self, **options) -> "GraspCLIP":
         """Change loss fields of the config (a run's ``model_options``, e.g. when fine-tuning a saved
-        model); a target_weight or object_weight > 0, or ground_skip, on a model without that head
+        model); a target_weight, object_weight or category_weight > 0, or ground_skip, on a model without that head
         or gate (or mid_fag's block) adds a fresh one, tune_high a trainable copy of the encoder's mid -> high
         stages and tune_mid one of its low -> mid stages.
         ``decoding="preset"`` resets the codec's decode-only fields (maps.DECODE_FIELDS) to the
@@ -114,7 +122,7 @@ class GraspCLIP(nn.Module):
         if self.config.target_weight > 0 and self.decoder.target is None:
             self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
         self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0,
-                                mid_fag=self.config.mid_fag)
+                                mid_fag=self.config.mid_fag, category_classes=category_classes(self.config))
         if self.config.tune_high and self.high_stage is None:  # starts as the frozen stages: no jump
             self.high_stage = self.encoder.tuned_stage("high").to(self.device)
         if self.config.tune_mid and self.mid_stage is None:
@@ -194,8 +202,9 @@ class GraspCLIP(nn.Module):
             visual = self.tuned_features(visual.low, visual.mid)
         fused = self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels)
-        if OBJECT_HEAD in fused and self.training:  # a training signal only: predict and export skip it
-            out[OBJECT_HEAD] = fused[OBJECT_HEAD]
+        for head in (OBJECT_HEAD, CATEGORY_HEAD):  # training signals only: predict and export skip them
+            if head in fused and self.training:
+                out[head] = fused[head]
         return out
 
     def forward(self, images: torch.Tensor, instructions: Sequence[str]) -> dict[str, torch.Tensor]:
@@ -209,13 +218,14 @@ class GraspCLIP(nn.Module):
             if name in outputs and name in targets and outputs[name].shape != targets[name].shape:
                 raise GraspclipError(f"target {name} has shape {tuple(targets[name].shape)}, "
                                      f"the model outputs {tuple(outputs[name].shape)}")
-        for weight, head in (("target_weight", TARGET_HEAD), ("object_weight", OBJECT_HEAD)):
+        for weight, head in (("target_weight", TARGET_HEAD), ("object_weight", OBJECT_HEAD),
+                             ("category_weight", CATEGORY_HEAD)):
             if getattr(self.config, weight) > 0 and head in outputs and head not in targets:
                 raise GraspclipError(f"this model trains a {head} head ({weight} > 0), but the batch has no "
                                      f"{head} masks (a dataset with instance and part masks is needed)")
         c = self.config
         return grasp_loss(outputs, targets, c.beta, c.gamma, c.angle_pos_weight, self.label_kernel, c.target_weight,
-                          c.object_weight, c.rank_weight)
+                          c.object_weight, c.rank_weight, c.category_weight)
 
     def encode_targets(self, grasps: Sequence[Sequence[Grasp]]) -> dict[str, torch.Tensor]:
         """Batched target maps (through this model's codec) for grasps in *input* pixels."""

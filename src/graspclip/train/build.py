@@ -64,7 +64,8 @@ def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
         if train:  # the cheaper target forms the model's loss takes, and its auxiliary target masks
             extra = dict(sparse_angle=sparse_heads(model),
                          target_mask=getattr(model.config, "target_weight", 0) > 0,
-                         object_mask=getattr(model.config, "object_weight", 0) > 0)
+                         object_mask=getattr(model.config, "object_weight", 0) > 0,
+                         category_mask=getattr(model.config, "category_weight", 0) > 0)
         else:
             extra = dict(with_masks=has_masks(root, split, side))  # failure modes of the validation
         return GraspDataset(root, split, side=side, image_size=model.config.input_size,
