@@ -552,8 +552,14 @@ def test_category_head_is_a_training_signal_on_v_high(offline, features, tmp_pat
     expected = -torch.log_softmax(out["category"][:, :, 0, 0], dim=1)[:, 3].mean()
     assert torch.isclose(parts["category"], expected, atol=1e-6)
     assert torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"] + 0.5 * parts["category"])
+    assert torch.isclose(parts["category"], torch.log(torch.tensor(float(classes))))  # zero-initialised: uniform
     total.backward()
-    assert model.fusion.project_high[0].weight.grad.abs().sum() > 0  # it teaches the /32 map v_high reads
+    assert model.fusion.category_head.weight.grad.abs().sum() > 0
+    with torch.no_grad():
+        model.fusion.category_head.weight.normal_()
+    model.zero_grad()
+    model.loss(model.forward_features(visual, text), targets)[0].backward()
+    assert model.fusion.project_high[0].weight.grad.abs().sum() > 0  # once it knows something, it teaches v_high
     model.eval()
     assert "category" not in model.forward_features(visual, text)  # predict and export never see it
     model.save_pretrained(tmp_path / "m")

@@ -32,6 +32,10 @@ GROUNDING_KINDS = ("cog", "fag", "none")
 NORM_GROUPS = 8  # GroupNorm, not BatchNorm: the paper trains with batch size 1
 OBJECT_HEAD = "object"  # optional auxiliary head on v_cog: the target objects (training signal)
 CATEGORY_HEAD = "category"  # optional auxiliary head on v_high: every object's category (training signal)
+# The category head joins trained models, whose fine-tuning rates (5e-5) would move a fresh head's logits
+# by ~0.1 in a thousand steps: it starts at zero (uniform, and no pull on the features until it has
+# learned something) and its logits are scaled up, which under Adam is that much more rate for it alone.
+CATEGORY_LOGIT_SCALE = 10.0
 GATE_INIT = 0.0  # the paper's alpha: attention branches start switched off
 
 
@@ -254,6 +258,8 @@ class TaskOrientedFusion(nn.Module):
             self.object_head = nn.Conv2d(self.coarse.up.up[0].out_channels, 1, 1).to(device)
         if category_classes > 0 and self.category_head is None:
             self.category_head = nn.Conv2d(self.project_high[0].out_channels, category_classes, 1).to(device)
+            nn.init.zeros_(self.category_head.weight)
+            nn.init.zeros_(self.category_head.bias)
         if mid_fag and self.coarse.skip_grounding is None:
             self.coarse.skip_grounding = make_grounding("fag", self.coarse.up.conv[0].out_channels,
                                                         **self.lang).to(device)
@@ -266,5 +272,5 @@ class TaskOrientedFusion(nn.Module):
         if self.object_head is not None:
             out[OBJECT_HEAD] = self.object_head(v_cog)
         if self.category_head is not None:
-            out[CATEGORY_HEAD] = self.category_head(v_high)
+            out[CATEGORY_HEAD] = CATEGORY_LOGIT_SCALE * self.category_head(v_high)
         return out
