@@ -20,6 +20,8 @@ UNSHARED_MODEL_OPTIONS = {
                      "task's target parts, which TAG's task-agnostic target does not have",
     "object_weight": "it adds an object head on Task-Oriented Fusion's coarse stage, which CLIPort-S replaces "
                      "(its network would silently train without it) and which TAG's language-free fusion lacks",
+    "category_weight": "it adds a category head on Task-Oriented Fusion's /32 map, which CLIPort-S replaces "
+                       "(its network would silently train without it), trained on labels no method of the paper has",
     "ground_skip": "it adds a sentence gate to COG's skip, which CLIPort-S's semantic stream has no place for "
                    "and TAG's language-free fusion has no sentence to drive",
     "mid_fag": "it adds a FAG block to Task-Oriented Fusion's coarse stage, which CLIPort-S replaces and "
