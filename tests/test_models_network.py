@@ -567,6 +567,20 @@ def test_category_head_is_a_training_signal_on_v_high(offline, features, tmp_pat
     assert loaded.config.category_weight == 0.5 and loaded.fusion.category_head is not None
 
 
+def test_category_head_may_read_v_cog_and_stays_where_it_was_trained(offline, features, tmp_path):
+    visual, text = features
+    model = small_model(offline)
+    model.set_training_options(category_weight=0.5, category_level="cog")
+    model.train()
+    out = model.forward_features(visual, text)
+    assert out["category"].shape[-2:] == (8, 8)  # v_cog: stride 8 of the 64-px input
+    model.save_pretrained(tmp_path / "m")
+    loaded = GraspCLIP.from_pretrained(tmp_path / "m")
+    assert loaded.config.category_level == "cog"
+    with pytest.raises(GraspclipError, match="cannot move"):
+        loaded.set_training_options(category_level="high")
+
+
 def test_resized_model_predicts_grasps_of_the_same_size_in_original_pixels(offline, tmp_path):
     from graspclip.maps import INPUT_PIXEL_FIELDS
 

@@ -22,6 +22,7 @@ UNSHARED_MODEL_OPTIONS = {
                      "(its network would silently train without it) and which TAG's language-free fusion lacks",
     "category_weight": "it adds a category head on Task-Oriented Fusion's /32 map, which CLIPort-S replaces "
                        "(its network would silently train without it), trained on labels no method of the paper has",
+    "category_level": "it places the category head (category_weight), which the benchmark refuses",
     "ground_skip": "it adds a sentence gate to COG's skip, which CLIPort-S's semantic stream has no place for "
                    "and TAG's language-free fusion has no sentence to drive",
     "mid_fag": "it adds a FAG block to Task-Oriented Fusion's coarse stage, which CLIPort-S replaces and "

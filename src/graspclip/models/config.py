@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from ..errors import GraspclipError
 from ..maps import DEFAULT_JAW_HEIGHT_PX, MAX_WIDTH_PX, PEAK_MIN_DISTANCE_PX, GraspMapCodec
 from .encoders import DEFAULT_ENCODER
-from .fusion import normalise_fusion
+from .fusion import CategoryLevel, normalise_fusion
 
 DEFAULT_PRESET = "cpu"
 STRIDE_HIGH = 32  # coarsest visual map; the input side must be a multiple of it
@@ -79,7 +79,8 @@ class ModelConfig:
     angle_label_sigma: float = 0.0  # circular smooth angle labels, Gaussian sigma in bins (0: one-hot, the paper's)
     target_weight: float = 0.0  # weight of the auxiliary target-part mask loss (0: no such head, the paper's)
     object_weight: float = 0.0  # weight of the target-object mask loss on v_cog (0: no such head, the paper's)
-    category_weight: float = 0.0  # weight of the every-object category loss on v_high (0: no such head, the paper's)
+    category_weight: float = 0.0  # weight of the every-object category loss (0: no such head, the paper's)
+    category_level: CategoryLevel = "high"  # the fusion map the category head reads (fusion.CATEGORY_LEVELS)
     rank_weight: float = 0.0  # weight of the quality map's spatial cross-entropy (decoder.rank_loss; 0: BCE only, the paper's)
     ground_skip: bool = False  # the sentence also gates the coarse stage's /16 skip (fusion.SkipGate)
     mid_fag: bool = False  # a FAG block also on the coarse stage's fused /16 map (fusion.TaskOrientedFusion)

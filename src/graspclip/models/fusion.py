@@ -19,7 +19,8 @@ Every configuration gives v_fag of the same shape.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+import typing
+from typing import Literal, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -31,7 +32,11 @@ from .features import TextFeatures, VisualFeatures
 GROUNDING_KINDS = ("cog", "fag", "none")
 NORM_GROUPS = 8  # GroupNorm, not BatchNorm: the paper trains with batch size 1
 OBJECT_HEAD = "object"  # optional auxiliary head on v_cog: the target objects (training signal)
-CATEGORY_HEAD = "category"  # optional auxiliary head on v_high: every object's category (training signal)
+CATEGORY_HEAD = "category"  # optional auxiliary head: every object's category (training signal)
+# Where it reads: v_high (/32, what the sentence gate reads) or v_cog (/8, the coarse stage's output,
+# with the /16 level fused in, what FAG's cross-attention to the words reads).
+CategoryLevel = Literal["high", "cog"]
+CATEGORY_LEVELS: tuple[str, ...] = typing.get_args(CategoryLevel)
 # The category head joins trained models, whose fine-tuning rates (5e-5) would move a fresh head's logits
 # by ~0.1 in a thousand steps: it starts at zero (uniform, and no pull on the features until it has
 # learned something) and its logits are scaled up, which under Adam is that much more rate for it alone.
@@ -221,15 +226,15 @@ class TaskOrientedFusion(nn.Module):
     ``object_head``: a 1 x 1 conv on v_cog, trained on the target objects' masks, so the coarse
     stage, where the language first meets the image, is told which object is meant (training
     signal only; off for the paper's models).
-    ``category_classes`` > 0: a 1 x 1 conv on v_high (``CATEGORY_HEAD``), trained on every object's
-    category, whatever the words, so the /32 map the sentence gate reads learns to tell look-alike
-    tools apart (training signal only; off for the paper's models).
+    ``category_classes`` > 0: a 1 x 1 conv on v_high or v_cog (``category_level``; ``CATEGORY_HEAD``),
+    trained on every object's category, whatever the words, so the map the language reads there
+    learns to tell look-alike tools apart (training signal only; off for the paper's models).
     """
 
     def __init__(self, fusion: Sequence[str], visual_channels: tuple[int, int, int], sentence_dim: int,
                  token_dim: int, high_dim: int, stage_dims: tuple[int, int], num_heads: int, ffn_ratio: int,
                  text_norm: bool = False, ground_skip: bool = False, object_head: bool = False,
-                 mid_fag: bool = False, category_classes: int = 0):
+                 mid_fag: bool = False, category_classes: int = 0, category_level: CategoryLevel = "high"):
         super().__init__()
         low_ch, mid_ch, high_ch = visual_channels
         coarse, fine = normalise_fusion(fusion)
@@ -243,11 +248,12 @@ class TaskOrientedFusion(nn.Module):
         self.coarse = FusionStage(make_grounding(coarse, high_dim, **lang), UpFuse(high_dim, mid_ch, cog_dim))
         self.fine = FusionStage(make_grounding(fine, cog_dim, **lang), UpFuse(cog_dim, low_ch, fag_dim))
         self.object_head = self.category_head = None
+        self.category_level = category_level
         self.add_options(ground_skip=ground_skip, object_head=object_head, mid_fag=mid_fag,
-                         category_classes=category_classes)
+                         category_classes=category_classes, category_level=category_level)
 
     def add_options(self, ground_skip: bool, object_head: bool, mid_fag: bool = False,
-                    category_classes: int = 0) -> None:
+                    category_classes: int = 0, category_level: CategoryLevel = "high") -> None:
         """Add the optional modules that are asked for and missing (fresh, so a trained model can
         take them on); never removes one."""
         device = self.project_high[0].weight.device
@@ -256,8 +262,14 @@ class TaskOrientedFusion(nn.Module):
             self.coarse.skip_gate = SkipGate(mid_ch, self.lang["sentence_dim"], self.lang["text_norm"]).to(device)
         if object_head and self.object_head is None:
             self.object_head = nn.Conv2d(self.coarse.up.up[0].out_channels, 1, 1).to(device)
+        if self.category_head is not None and category_level != self.category_level:
+            raise GraspclipError(f"this model's category head reads v_{self.category_level}; it cannot move to "
+                                 f"v_{category_level}")
+        self.category_level = category_level
         if category_classes > 0 and self.category_head is None:
-            self.category_head = nn.Conv2d(self.project_high[0].out_channels, category_classes, 1).to(device)
+            width = (self.project_high[0].out_channels if category_level == "high"
+                     else self.coarse.up.up[0].out_channels)
+            self.category_head = nn.Conv2d(width, category_classes, 1).to(device)
             nn.init.zeros_(self.category_head.weight)
             nn.init.zeros_(self.category_head.bias)
         if mid_fag and self.coarse.skip_grounding is None:
@@ -272,5 +284,6 @@ class TaskOrientedFusion(nn.Module):
         if self.object_head is not None:
             out[OBJECT_HEAD] = self.object_head(v_cog)
         if self.category_head is not None:
-            out[CATEGORY_HEAD] = CATEGORY_LOGIT_SCALE * self.category_head(v_high)
+            read = v_high if self.category_level == "high" else v_cog
+            out[CATEGORY_HEAD] = CATEGORY_LOGIT_SCALE * self.category_head(read)
         return out

@@ -61,7 +61,7 @@ def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOri
                               config.high_dim, config.stage_dims, config.num_heads, config.ffn_ratio,
                               text_norm=config.text_norm, ground_skip=config.ground_skip,
                               object_head=config.object_weight > 0, mid_fag=config.mid_fag,
-                              category_classes=category_classes(config))
+                              category_classes=category_classes(config), category_level=config.category_level)
 
 
 def category_classes(config: ModelConfig) -> int:
@@ -122,7 +122,8 @@ class GraspCLIP(nn.Module):
         if self.config.target_weight > 0 and self.decoder.target is None:
             self.decoder.target = nn.Conv2d(self.decoder.quality.in_channels, 1, 1).to(self.device)
         self.fusion.add_options(ground_skip=self.config.ground_skip, object_head=self.config.object_weight > 0,
-                                mid_fag=self.config.mid_fag, category_classes=category_classes(self.config))
+                                mid_fag=self.config.mid_fag, category_classes=category_classes(self.config),
+                                category_level=self.config.category_level)
         if self.config.tune_high and self.high_stage is None:  # starts as the frozen stages: no jump
             self.high_stage = self.encoder.tuned_stage("high").to(self.device)
         if self.config.tune_mid and self.mid_stage is None:

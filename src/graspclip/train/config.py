@@ -52,9 +52,10 @@ LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup
 # the loss, add an auxiliary head or a trainable copy of encoder stages (tune_high, tune_mid), or the input size
 # (ModelConfig.resized), but no existing weight's shape).
 MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight", "object_weight",
-                 "category_weight", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid", "decoding", "input_size")
+                 "category_weight", "category_level", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid", "decoding", "input_size")
 BOOL_MODEL_OPTIONS = ("ground_skip", "mid_fag", "tune_high", "tune_mid")
 INT_MODEL_OPTIONS = ("input_size",)  # positive integers (ModelConfig checks the multiple of its stride)
+STRING_MODEL_OPTIONS = ("category_level",)  # ModelConfig checks the choices when the run builds its model
 DECODING_CHOICES = ("preset",)  # model_options decoding: reset decode-only codec fields to the preset's
 
 DEFAULT_MIX_SPLIT = "scene"  # a generated dataset's split whose train side is mixed in
@@ -186,6 +187,10 @@ class TrainConfig:
             if name == "decoding":
                 if value not in DECODING_CHOICES:
                     fail(f"model option decoding must be one of {', '.join(DECODING_CHOICES)}, got {value!r}")
+                continue
+            if name in STRING_MODEL_OPTIONS:
+                if not isinstance(value, str):
+                    fail(f"model option {name} must be a name, got {value!r}")
                 continue
             if name in INT_MODEL_OPTIONS:
                 if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
