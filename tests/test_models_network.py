@@ -511,23 +511,37 @@ def test_tuned_mid_stage_starts_as_the_frozen_encoder_and_feeds_the_tuned_high_o
         assert torch.equal(loaded.forward_features(visual, text)["quality"], changed)
 
 
-def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
+def with_head(offline, features, head: str, **options):
+    """A small model with an auxiliary head added (``options``), its training outputs, and batch
+    targets that lack the head's masks, which the loss refuses."""
     visual, text = features
     model = small_model(offline)
-    model.set_training_options(object_weight=0.5)
+    model.set_training_options(**options)
     model.train()
     out = model.forward_features(visual, text)
-    assert out["object"].shape == (2, 1, 8, 8)  # v_cog: stride 8 of the 64-px input
     targets = empty_targets(2, 32)
-    with pytest.raises(GraspclipError, match="object masks"):
+    with pytest.raises(GraspclipError, match=f"{head} masks"):
         model.loss(out, targets)
+    return model, out, targets
+
+
+def training_only_and_saved(model, visual, text, tmp_path, head: str):
+    """An auxiliary head: absent from the outputs in eval mode (predict and export never see it); the
+    model saved and loaded again."""
+    model.eval()
+    assert head not in model.forward_features(visual, text)
+    model.save_pretrained(tmp_path / "m")
+    return GraspCLIP.from_pretrained(tmp_path / "m")
+
+
+def test_object_head_is_a_training_signal_on_v_cog(offline, features, tmp_path):
+    visual, text = features
+    model, out, targets = with_head(offline, features, "object", object_weight=0.5)
+    assert out["object"].shape == (2, 1, 8, 8)  # v_cog: stride 8 of the 64-px input
     targets["object"] = torch.ones(2, 1, 32, 32)
     total, parts = model.loss(out, targets)
     assert torch.isclose(total, 20 * parts["quality"] + parts["angle"] + parts["width"] + 0.5 * parts["object"])
-    model.eval()
-    assert "object" not in model.forward_features(visual, text)  # predict and export never see it
-    model.save_pretrained(tmp_path / "m")
-    loaded = GraspCLIP.from_pretrained(tmp_path / "m")
+    loaded = training_only_and_saved(model, visual, text, tmp_path, "object")
     assert loaded.config.object_weight == 0.5 and loaded.fusion.object_head is not None
 
 
@@ -535,15 +549,9 @@ def test_category_head_is_a_training_signal_on_v_high(offline, features, tmp_pat
     from graspclip.ontology import load_ontology
 
     visual, text = features
-    model = small_model(offline)
-    model.set_training_options(category_weight=0.5)
-    model.train()
-    out = model.forward_features(visual, text)
+    model, out, targets = with_head(offline, features, "category", category_weight=0.5)
     classes = len(load_ontology().categories)
     assert out["category"].shape == (2, classes, 2, 2)  # v_high: stride 32 of the 64-px input
-    targets = empty_targets(2, 32)
-    with pytest.raises(GraspclipError, match="category masks"):
-        model.loss(out, targets)
     targets["category"] = torch.full((2, 32, 32), -1, dtype=torch.long)
     total, parts = model.loss(out, targets)
     assert float(parts["category"]) == 0.0  # no object anywhere: nothing to classify
@@ -560,10 +568,7 @@ def test_category_head_is_a_training_signal_on_v_high(offline, features, tmp_pat
     model.zero_grad()
     model.loss(model.forward_features(visual, text), targets)[0].backward()
     assert model.fusion.project_high[0].weight.grad.abs().sum() > 0  # once it knows something, it teaches v_high
-    model.eval()
-    assert "category" not in model.forward_features(visual, text)  # predict and export never see it
-    model.save_pretrained(tmp_path / "m")
-    loaded = GraspCLIP.from_pretrained(tmp_path / "m")
+    loaded = training_only_and_saved(model, visual, text, tmp_path, "category")
     assert loaded.config.category_weight == 0.5 and loaded.fusion.category_head is not None
 
 
