@@ -4,17 +4,16 @@
         --scenes 200 --threads 2
 
 One sample per scene (the head does not read the words; any instruction will do). Each visible
-object's instance mask is area-averaged to the head's /32 grid, the head's logits are averaged under
-it, and their argmax is the object's predicted category. Prints the accuracy over objects, per
-category, and the commonest confusions, to tell whether the /32 map the sentence gate reads can tell
-look-alike tools apart (compare the frozen features' linear probe, ``benchmarks/probe_features.py``).
+object's instance mask is area-averaged to the head's grid (/32 on v_high, /8 on v_cog), the head's
+logits are averaged under it, and their argmax is the object's predicted category. Prints the accuracy
+over objects, per category, and the commonest confusions, to tell whether the map the language reads
+there can tell look-alike tools apart (compare the frozen features' linear probe, ``benchmarks/probe_features.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import Counter
-
 
 
 def main(argv=None) -> int:
@@ -46,10 +45,12 @@ def main(argv=None) -> int:
     first = {}
     for i, s in enumerate(ds.items):
         first.setdefault(s["scene"], i)
+    per_scene = list(first.values())
+    chosen = [per_scene[k] for k in evenly_spaced(len(per_scene), args.scenes)]
     names = list(ds.reader.ontology.categories)
     hits, seen, confusions = Counter(), Counter(), Counter()
     with torch.inference_mode():
-        for i in [list(first.values())[k] for k in evenly_spaced(len(first), args.scenes)]:
+        for i in chosen:
             item = ds[i]
             images = item["image"][None]
             visual = model.encode_visual_for_fusion(images)
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
                 if guess != obj["category"]:
                     confusions[(obj["category"], guess)] += 1
     total = sum(seen.values())
-    print(f"{args.model} on {args.data} ({args.split} {args.side}, {len(first) if args.scenes >= len(first) else args.scenes}"
+    print(f"{args.model} on {args.data} ({args.split} {args.side}, {len(chosen)}"
           f" scenes): {sum(hits.values())}/{total} objects named right ({100 * sum(hits.values()) / max(total, 1):.1f} %)")
     print("per category: " + ", ".join(f"{c} {hits[c]}/{seen[c]}" for c in sorted(seen, key=lambda c: hits[c] / seen[c])))
     print("commonest confusions (true -> named): " + ", ".join(

@@ -134,8 +134,7 @@ def category_loss(logit: torch.Tensor, category: torch.Tensor) -> torch.Tensor:
     weight = share.sum(dim=1)  # (B, h, w): the cell's share on some object
     if not bool((weight > 0).any()):
         return logit.sum() * 0.0
-    ce = -(share * F.log_softmax(logit, dim=1)).sum(dim=1) / weight.clamp(min=1e-6)
-    return (weight * ce).sum() / weight.sum()
+    return -(share * F.log_softmax(logit, dim=1)).sum() / weight.sum()
 
 
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
@@ -168,7 +167,7 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
 
     Rank (``rank_weight``): :func:`rank_loss` on the quality logits.
 
-    Category (``category_weight``): :func:`category_loss` on the v_high head.
+    Category (``category_weight``): :func:`category_loss` on the category head (v_high or v_cog).
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)

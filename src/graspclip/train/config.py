@@ -52,7 +52,8 @@ LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup
 # the loss, add an auxiliary head or a trainable copy of encoder stages (tune_high, tune_mid), or the input size
 # (ModelConfig.resized), but no existing weight's shape).
 MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight", "object_weight",
-                 "category_weight", "category_level", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid", "decoding", "input_size")
+                 "category_weight", "category_level", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid",
+                 "decoding", "input_size")
 BOOL_MODEL_OPTIONS = ("ground_skip", "mid_fag", "tune_high", "tune_mid")
 INT_MODEL_OPTIONS = ("input_size",)  # positive integers (ModelConfig checks the multiple of its stride)
 STRING_MODEL_OPTIONS = ("category_level",)  # ModelConfig checks the choices when the run builds its model
