@@ -4,7 +4,7 @@
         --scenes 200 --threads 2
 
 One sample per scene (the head does not read the words; any instruction will do). Each visible
-object's instance mask is area-averaged to the head's grid (/32 on v_high, /8 on v_cog), the head's
+object's instance mask is area-averaged to the head's grid (/32 on v_high, /16 on mid, /8 on v_cog), the head's
 logits are averaged under it, and their argmax is the object's predicted category. Prints the accuracy
 over objects, per category, and the commonest confusions, to tell whether the map the language reads
 there can tell look-alike tools apart (compare the frozen features' linear probe, ``benchmarks/probe_features.py``).

@@ -586,6 +586,25 @@ def test_category_head_may_read_v_cog_and_stays_where_it_was_trained(offline, fe
         loaded.set_training_options(category_level="high")
 
 
+def test_category_head_on_the_mid_level_teaches_the_tuned_mid_stages(offline, features, tmp_path):
+    from graspclip.models.decoder import category_loss
+
+    visual, text = features
+    model = small_model(offline)
+    model.set_training_options(category_weight=0.5, category_level="mid", tune_high=True, tune_mid=True)
+    model.train()
+    with torch.no_grad():  # past zero-init, so the head passes gradient on
+        model.fusion.category_head.weight.normal_()
+    out = model.forward_features(visual, text)
+    assert out["category"].shape[-2:] == (4, 4)  # the /16 level of the 64-px input
+    category_loss(out["category"], torch.full((2, 32, 32), 2, dtype=torch.long)).backward()
+    assert model.mid_stage is not None
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.mid_stage.parameters())
+    assert model.fusion.project_high[0].weight.grad is None  # it reads the /16 level, before v_high
+    model.save_pretrained(tmp_path / "m")
+    assert GraspCLIP.from_pretrained(tmp_path / "m").config.category_level == "mid"
+
+
 def test_resized_model_predicts_grasps_of_the_same_size_in_original_pixels(offline, tmp_path):
     from graspclip.maps import INPUT_PIXEL_FIELDS
 

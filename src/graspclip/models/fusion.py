@@ -33,9 +33,10 @@ GROUNDING_KINDS = ("cog", "fag", "none")
 NORM_GROUPS = 8  # GroupNorm, not BatchNorm: the paper trains with batch size 1
 OBJECT_HEAD = "object"  # optional auxiliary head on v_cog: the target objects (training signal)
 CATEGORY_HEAD = "category"  # optional auxiliary head: every object's category (training signal)
-# Where it reads: v_high (/32, what the sentence gate reads) or v_cog (/8, the coarse stage's output,
-# with the /16 level fused in, what FAG's cross-attention to the words reads).
-CategoryLevel = Literal["high", "cog"]
+# Where it reads: v_high (/32, what the sentence gate reads), v_cog (/8, the coarse stage's output,
+# with the /16 level fused in, what FAG's cross-attention to the words reads) or mid (the encoder's /16
+# level, text-free, the coarse stage's skip: with tune_mid its tuned stages learn from the head).
+CategoryLevel = Literal["high", "cog", "mid"]
 CATEGORY_LEVELS: tuple[str, ...] = typing.get_args(CategoryLevel)
 # The category head joins trained models, whose fine-tuning rates (5e-5) would move a fresh head's logits
 # by ~0.1 in a thousand steps: it starts at zero (uniform, and no pull on the features until it has
@@ -226,7 +227,7 @@ class TaskOrientedFusion(nn.Module):
     ``object_head``: a 1 x 1 conv on v_cog, trained on the target objects' masks, so the coarse
     stage, where the language first meets the image, is told which object is meant (training
     signal only; off for the paper's models).
-    ``category_classes`` > 0: a 1 x 1 conv on v_high or v_cog (``category_level``; ``CATEGORY_HEAD``),
+    ``category_classes`` > 0: a 1 x 1 conv on v_high, v_cog or the /16 level (``category_level``; ``CATEGORY_HEAD``),
     trained on every object's category, whatever the words, so the map the language reads there
     learns to tell look-alike tools apart (training signal only; off for the paper's models).
     """
@@ -267,8 +268,8 @@ class TaskOrientedFusion(nn.Module):
                                  f"v_{category_level}")
         self.category_level = category_level
         if category_classes > 0 and self.category_head is None:
-            width = (self.project_high[0].out_channels if category_level == "high"
-                     else self.coarse.up.up[0].out_channels)
+            width = {"high": self.project_high[0].out_channels, "cog": self.coarse.up.up[0].out_channels,
+                     "mid": mid_ch}[category_level]
             self.category_head = nn.Conv2d(width, category_classes, 1).to(device)
             nn.init.zeros_(self.category_head.weight)
             nn.init.zeros_(self.category_head.bias)
@@ -284,6 +285,6 @@ class TaskOrientedFusion(nn.Module):
         if self.object_head is not None:
             out[OBJECT_HEAD] = self.object_head(v_cog)
         if self.category_head is not None:
-            read = v_high if self.category_level == "high" else v_cog
+            read = {"high": v_high, "cog": v_cog, "mid": visual.mid}[self.category_level]
             out[CATEGORY_HEAD] = CATEGORY_LOGIT_SCALE * self.category_head(read)
         return out
