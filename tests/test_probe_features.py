@@ -37,6 +37,19 @@ def test_masks_follow_the_letterbox_and_leave_the_padding_empty(pf):
     assert not mask[:5].any() and not mask[15:].any() and not mask[:, 10:].any()
 
 
+def test_a_crop_is_a_square_around_the_object_grey_past_the_edge(pf):
+    image = np.arange(100 * 100, dtype=np.int32).reshape(100, 100)
+    on = np.zeros((100, 100), bool)
+    on[0:40, 10:30] = True  # 40 tall, 20 wide, at the top edge
+    crop = pf.crop_square(image, on, 0.25, -1)
+    assert crop.shape == (60, 60)  # the longer side, a quarter of it added on each side
+    assert (crop[:10] == -1).all() and (crop[:, :10] == -1).all()  # beyond the top and left edges: fill
+    assert crop[10, 10] == image[0, 0] and crop[59, 59] == image[49, 49]  # centred on the box (19.5, 19.5)
+    tiny = np.zeros((100, 100), bool)
+    tiny[50, 50] = True
+    assert pf.crop_square(image, tiny, 0.25, -1).shape == (pf.CROP_MIN_PX, pf.CROP_MIN_PX)
+
+
 def _rows(rng, n_scenes=60, per_scene=4, n_classes=5):
     """Synthetic probe input: level /16 holds the class (well separated clusters), /32 pure noise."""
     category = rng.integers(n_classes, size=n_scenes * per_scene)
