@@ -128,8 +128,8 @@ def crop_square(array: np.ndarray, on: np.ndarray, margin: float, fill) -> np.nd
 
 
 def views(reader, scene: int, input_size: int, crop_margin: float | None):
-    """(visible objects, [(input image, its objects' masks (K, S, S))]): the whole letterboxed image
-    with every object's mask, or with ``crop_margin`` one crop per object with its own mask."""
+    """(instance map, visible objects, [(input image, its objects' masks (K, S, S))]): the whole
+    letterboxed image with every object's mask, or with ``crop_margin`` one crop per object with its own mask."""
     from graspclip.inference import PAD_VALUE, letterbox
 
     instance = reader.instance_seg(scene)
@@ -137,13 +137,13 @@ def views(reader, scene: int, input_size: int, crop_margin: float | None):
     rgb = reader.rgb(scene)
     if crop_margin is None:
         canvas, transform = letterbox(rgb, input_size)
-        return visible, [(canvas, object_masks(instance, [o["index"] for o in visible], transform))]
+        return instance, visible, [(canvas, object_masks(instance, [o["index"] for o in visible], transform))]
     out = []
     for o in visible:
         on = instance == o["index"]
         canvas, transform = letterbox(crop_square(rgb, on, crop_margin, PAD_VALUE), input_size)
         out.append((canvas, object_masks(crop_square(on.astype(np.int32), on, crop_margin, 0), [1], transform)))
-    return visible, out
+    return instance, visible, out
 
 
 def extract(reader, trunk, input_size: int, batch: int = 8, device: str = "cpu",
@@ -158,8 +158,7 @@ def extract(reader, trunk, input_size: int, batch: int = 8, device: str = "cpu",
         chunk = scenes[start:start + batch]
         images, masks = [], []
         for scene in chunk:
-            visible, scene_views = views(reader, scene, input_size, crop_margin)
-            instance = reader.instance_seg(scene)
+            instance, visible, scene_views = views(reader, scene, input_size, crop_margin)
             rows["hidden"] += len(reader.annotations[scene]["objects"]) - len(visible)
             rows["category"] += [o["category"] for o in visible]
             rows["scene"] += [scene] * len(visible)

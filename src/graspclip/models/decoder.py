@@ -167,7 +167,7 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
 
     Rank (``rank_weight``): :func:`rank_loss` on the quality logits.
 
-    Category (``category_weight``): :func:`category_loss` on the category head (v_high or v_cog).
+    Category (``category_weight``): :func:`category_loss` on the category head (v_high, v_cog or the /16 level).
     """
     q_logit, q_target = outputs["quality"], targets["quality"]
     loc = F.binary_cross_entropy_with_logits(q_logit, q_target)
