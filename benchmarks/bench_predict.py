@@ -4,11 +4,13 @@
     python benchmarks/bench_predict.py --model DIR     # a saved model instead
     python benchmarks/bench_predict.py --model A B     # two models side by side, call by call
     python benchmarks/bench_predict.py --preset paper --repeats 10
+    python benchmarks/bench_predict.py --model DIR --second-look   # also predict with DIR's second look
 
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
 too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
-decoder + decoding). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
+decoder + decoding); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
+their rerank from crops (graspclip.models.second_look). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
 average is printed because other processes on a shared machine inflate the numbers.
 
 On a 2-core machine shared with other busy processes, run with ``--threads 1``: two OpenMP
@@ -61,6 +63,7 @@ def main() -> None:
     parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--threads", type=int, help="torch.set_num_threads (default: torch's choice)")
+    parser.add_argument("--second-look", action="store_true", help="also time each --model's second look")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -75,8 +78,13 @@ def main() -> None:
     w, h = (int(v) for v in args.image_size.lower().split("x"))
     image = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
 
+    looks = dict.fromkeys(models)
+    if args.second_look:
+        from graspclip.models.second_look import SecondLook
+
+        looks = {path: SecondLook.from_pretrained(path) for path in args.model or []}
     with torch.inference_mode():
-        rows = {name: model_rows(model, image) for name, model in models.items()}
+        rows = {name: model_rows(model, image, looks[name]) for name, model in models.items()}
         results = {name: {} for name in models}
         for row in next(iter(rows.values())):  # one row for every model, call by call, before the next row
             for name, result in zip(models, timed([rows[name][row] for name in models], args.repeats)):
@@ -102,8 +110,8 @@ def main() -> None:
         print(f"{row:20s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
 
 
-def model_rows(model, image) -> dict:
-    """The timed calls of one model, by row name."""
+def model_rows(model, image, look=None) -> dict:
+    """The timed calls of one model (and its second look), by row name."""
     encoding = model.encode_image(image)
 
     def uncached(fn):
@@ -118,9 +126,17 @@ def model_rows(model, image) -> dict:
     q = torch.sigmoid(out["quality"][0, 0]).numpy()
     a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
     size = (model.config.input_size, model.config.input_size)
+    second = {}
+    if look is not None:
+        k = look.config.top_k
+        ranked = model.predict(image, INSTRUCTION, top_k=k)
+        second = {"predict + second look": uncached(lambda: look.rerank(model, image, INSTRUCTION,
+                                                                        model.predict(image, INSTRUCTION, top_k=k))),
+                  "  second look": lambda: look.rerank(model, image, INSTRUCTION, ranked)}
     return {
         "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
         "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
+        **second,
         "  preprocess": lambda: model.preprocess(image),
         "  encode_image": lambda: model.encode_image(image),
         "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),

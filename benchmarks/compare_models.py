@@ -8,6 +8,7 @@ top-1 success and the failure modes; then, for every model after the first, the 
 first in success and in wrong-object share with a 95 % interval from resampling whole scenes with
 replacement (samples of one scene are not independent, so a per-sample interval is optimistic), the
 same resampled scenes for both models. Choose on a validation dataset, never on the test side you report.
+``DIR+look`` is the model in DIR with its second look (``graspclip second-look``) reranking its top candidates.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 RESAMPLES = 2000  # scene bootstrap draws
 CONFIDENCE = 0.95
+LOOK_SUFFIX = "+look"
 
 
 def outcomes(model, data: str, split: str, side: str, limit: int) -> list[dict]:
@@ -74,7 +76,8 @@ def paired_scene_interval(first: list[dict], other: list[dict], key, seed: int =
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--model", nargs="+", required=True, help="model directories; the first is the reference")
+    p.add_argument("--model", nargs="+", required=True,
+                   help="model directories (DIR+look: with its second look); the first is the reference")
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="scene")
     p.add_argument("--side", default="test")
@@ -92,7 +95,13 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     results = {}
     for path in args.model:
-        model = GraspCLIP.from_pretrained(path).eval()
+        directory = path.removesuffix(LOOK_SUFFIX)
+        model = GraspCLIP.from_pretrained(directory).eval()
+        if path.endswith(LOOK_SUFFIX):
+            from graspclip.evaluate import WithSecondLook
+            from graspclip.models.second_look import SecondLook
+
+            model = WithSecondLook(model, SecondLook.from_pretrained(directory)).eval()
         results[path] = outcomes(model, args.data, args.split, args.side, args.limit)
     first_path, first = args.model[0], results[args.model[0]]
     report = {"data": args.data, "split": args.split, "side": args.side, "limit": args.limit, "models": {}}

@@ -13,8 +13,11 @@ def test_every_issue_command_is_registered():
     assert ISSUE_COMMANDS <= set(COMMAND_MODULES)
 
 
-@pytest.mark.parametrize("name", COMMAND_MODULES)
-def test_subcommand_help(name, capsys):
+@pytest.mark.parametrize("module", COMMAND_MODULES)
+def test_subcommand_help(module, capsys):
+    import importlib
+
+    name = importlib.import_module(f"graspclip.commands.{module}").NAME  # second_look's is second-look
     with pytest.raises(SystemExit) as exc:
         main([name, "--help"])
     assert exc.value.code == 0

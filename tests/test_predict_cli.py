@@ -54,3 +54,37 @@ def test_bad_input_is_one_line(model_dir, image_path, argv, message, capsys):
     assert main(["predict", "--model", str(model_dir), *argv]) == 1
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and message in err.lower() and "Traceback" not in err
+
+
+def test_second_look_reorders_the_same_candidates(model_dir, image_path, tmp_path, capsys):
+    import shutil
+
+    import torch
+
+    from graspclip.models.graspclip import GraspCLIP
+    from graspclip.models.second_look import SecondLook, SecondLookConfig
+
+    model = GraspCLIP.from_pretrained(model_dir)
+    with_look = tmp_path / "model"
+    shutil.copytree(model_dir, with_look)
+    mid, high = model.encoder.channels[1:]
+    torch.manual_seed(0)
+    look = SecondLook(SecondLookConfig(categories=["a", "b", "c"], top_k=3, beta=5.0), mid + 2 * high,
+                      model.encoder.sentence_dim)
+    look.save_pretrained(with_look)
+    argv = ["predict", "--model", str(with_look), "--image", str(image_path), "--instruction", "cut", "--json"]
+    assert main(argv + ["--top-k", "3"]) == 0
+    plain = json.loads(capsys.readouterr().out)["grasps"]
+    assert main(argv + ["--top-k", "3", "--second-look"]) == 0
+    second = json.loads(capsys.readouterr().out)["grasps"]
+    assert sorted(g["x"] for g in second) == sorted(g["x"] for g in plain)
+    assert main(argv + ["--top-k", "1", "--second-look"]) == 0
+    assert json.loads(capsys.readouterr().out)["grasps"][0] == second[0]  # top-1 is the rerank of the top 3
+
+
+def test_second_look_without_one_is_one_line(model_dir, image_path, capsys):
+    code = main(["predict", "--model", str(model_dir), "--image", str(image_path), "--instruction", "cut",
+                 "--second-look"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "has no second look" in err and err.count("\n") == 1

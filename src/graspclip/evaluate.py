@@ -186,6 +186,27 @@ def predict_samples(model: nn.Module, batch: dict, top_k: int, features=None) ->
     return predict_grasps(model, batch["image"], batch["instruction"], top_k, features, batch.get("letterbox"))
 
 
+class WithSecondLook(nn.Module):
+    """``model`` whose top-K are reordered by its second look (``graspclip.models.second_look``), as
+    ``evaluate`` and the comparison scripts see a model: ``config``, ``predict_samples``."""
+
+    def __init__(self, model: nn.Module, look: nn.Module):
+        super().__init__()
+        self.model, self.look = model, look
+        self.config = model.config
+
+    def predict_samples(self, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
+        k = max(top_k, self.look.config.top_k)
+        letterboxes = batch.get("letterbox")
+        preds = predict_grasps(self.model, batch["image"], batch["instruction"], k, features, letterboxes)
+        out = []
+        for i, ranked in enumerate(preds):  # the input frame: crops of the letterboxed image, at its scale
+            rgb = batch["image"][i].permute(1, 2, 0).mul(255).round().to(torch.uint8).numpy()
+            scale = letterboxes[i].scale if letterboxes is not None else 1.0
+            out.append(self.look.rerank(self.model, rgb, batch["instruction"][i], ranked, scale=scale)[:top_k])
+        return out
+
+
 def grconvnet_success(pred: Grasp, gts: Sequence[Grasp], shape: tuple[int, int]) -> bool:
     """GR-ConvNet's test on an image of ``shape`` (H, W): some ground truth within the angle
     tolerance whose pixel IoU with ``pred`` (jaw = opening / 2) exceeds the threshold."""

@@ -4,7 +4,8 @@ import / export / label actions are in :mod:`.data_io`.
 Handlers import the library lazily so that `graspclip --help` does not load torch.
 """
 
-COMMAND_MODULES = ("data", "train", "eval", "predict", "benchmark", "sim", "serve", "annotate", "export")
+COMMAND_MODULES = ("data", "train", "eval", "predict", "second_look", "benchmark", "sim", "serve", "annotate",
+                   "export")
 
 
 def check_output_file(path, option: str = "--out") -> None:

@@ -44,6 +44,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--input-size", dest="input_size", type=int, metavar="PX",
                         help="feed the model PX-pixel images instead of its own size (the network is unchanged; "
                              "maps and pixel lengths follow: ModelConfig.resized)")
+    parser.add_argument("--second-look", dest="second_look", action="store_true",
+                        help="rerank the top candidates by the model's second look at crops around them "
+                             "(its second_look.json; `graspclip second-look` fits one)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
@@ -64,6 +67,12 @@ def run(args: argparse.Namespace) -> int:
     if args.input_size is not None:
         model.set_training_options(input_size=args.input_size)  # a bad size is a GraspclipError naming it
     features = FeatureCache(model, args.cache) if args.use_cache else None
+    if args.second_look:
+        from ..evaluate import WithSecondLook
+        from ..models.graspclip import shipped_model_dir
+        from ..models.second_look import SecondLook
+
+        model = WithSecondLook(model, SecondLook.from_pretrained(args.model or shipped_model_dir()))
     report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,
                       seed=args.seed, batch_size=args.batch_size, max_samples=args.limit, features=features,
                       progress=not args.json, pixel_iou=args.pixel_iou)

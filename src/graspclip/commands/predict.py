@@ -17,6 +17,9 @@ def configure(parser) -> None:
     parser.add_argument("--top-k", type=int, default=1, help="number of ranked grasps (default 1)")
     parser.add_argument("--out", default=None, help="write the image with grasps and quality heatmap here (PNG)")
     parser.add_argument("--json", action="store_true", help="print the grasps as JSON on stdout")
+    parser.add_argument("--second-look", dest="second_look", action="store_true",
+                        help="rerank the top candidates by the model's second look at crops around them "
+                             "(its second_look.json, from `graspclip second-look`; slower)")
     parser.add_argument("--onnx", default=None, metavar="DIR",
                         help="run an ONNX export (`graspclip export`) with ONNX Runtime instead of PyTorch")
 
@@ -46,9 +49,12 @@ def run(args) -> int:
         raise GraspclipError(f"--top-k must be >= 1, got {args.top_k}")
     if args.onnx and args.model:
         raise GraspclipError("give --model or --onnx, not both")
+    if args.onnx and args.second_look:
+        raise GraspclipError("--second-look runs on the PyTorch model; give --model, not --onnx")
     if args.out:
         check_output_file(args.out)
     image = load_image(args.image, min_side=MIN_IMAGE_SIDE)
+    look = None
     if args.onnx:  # the same encode_image / predict interface, without torch
         from ..onnx.runtime import OnnxGraspModel
 
@@ -59,8 +65,16 @@ def run(args) -> int:
 
         check_saved_model(args.model)
         model = GraspCLIP.from_pretrained(args.model)
+        if args.second_look:
+            from ..models.graspclip import shipped_model_dir
+            from ..models.second_look import SecondLook
+
+            look = SecondLook.from_pretrained(args.model or shipped_model_dir())
     encoding = model.encode_image(image)
-    grasps, maps = model.predict(encoding, args.instruction, top_k=args.top_k, return_maps=True)
+    top_k = max(args.top_k, look.config.top_k) if look is not None else args.top_k
+    grasps, maps = model.predict(encoding, args.instruction, top_k=top_k, return_maps=True)
+    if look is not None:
+        grasps = look.rerank(model, to_rgb_uint8(image), args.instruction, grasps)[:args.top_k]
     if len(grasps) < args.top_k:  # the map has fewer distinct peaks than asked for
         print(f"graspclip: note: found {len(grasps)} grasp(s) (distinct peaks of the quality map), fewer than "
               f"--top-k {args.top_k}", file=sys.stderr)
