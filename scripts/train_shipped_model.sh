@@ -81,6 +81,11 @@ $G eval --model src/graspclip/assets/model --data data/fresh --split scene --lim
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 11. Does it listen? The two probes on fresh scenes, and its speed.
+# 11. Its second look (docs/training.md, "A second look"): the crop classifier on data/main's objects,
+#     the sentence map and the two weights on data/rerank's lists; shipped on data/val8's decision
+#     (paired +3.6 points [+2.4, +4.9], wrong objects -3.9).
+$G data generate --out data/rerank --scenes 600 --seed 8 --workers 2 --no-progress
+$G second-look --model src/graspclip/assets/model --objects-data data/main --lists-data data/rerank --top-k 3 --threads 2
+# 12. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
 $PY benchmarks/bench_predict.py --threads 1 --model training/study14-rank-dose/best src/graspclip/assets/model  # beside the model before

@@ -28,7 +28,7 @@ from torch import nn
 from ..errors import GraspclipError
 from ..fileio import write_text_atomic
 from ..grasp import Grasp
-from ..inference import PAD_VALUE
+from ..inference import PAD_VALUE, to_rgb_uint8
 
 CONFIG_NAME = "second_look.json"
 WEIGHTS_NAME = "second_look.safetensors"
@@ -115,7 +115,7 @@ class SecondLook(nn.Module):
         return self.config.alpha * logit(quality) + self.config.beta * match
 
     @torch.inference_mode()
-    def rerank(self, model, rgb: np.ndarray, instruction: str, grasps: Sequence[Grasp],
+    def rerank(self, model, rgb, instruction: str, grasps: Sequence[Grasp],
                scale: float = 1.0) -> list[Grasp]:
         """``grasps`` (the model's, best first, in pixels of ``rgb``) with the first ``top_k`` reordered.
         ``scale``: pixels of ``rgb`` per original image pixel (a letterboxed input's), for the crop's side."""
@@ -123,6 +123,7 @@ class SecondLook(nn.Module):
         if len(head) < 2:
             return list(grasps)
         points = np.array([[g.x, g.y] for g in head], np.float32)
+        rgb = to_rgb_uint8(rgb)  # any image predict takes
         side = max(1, round(self.config.crop_side * scale))
         feats = crop_features(model, rgb, points, side, self.config.crop_input)
         sentence = model.encode_text([instruction]).sentence.float().cpu()
