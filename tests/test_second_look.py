@@ -138,3 +138,21 @@ def test_second_look_command_names_a_missing_dataset_in_one_line(tmp_path, capsy
                  "--lists-data", str(tmp_path / "nowhere")])
     err = capsys.readouterr().err
     assert code == 1 and "nowhere" in err and err.count("\n") == 1
+
+
+def test_the_robot_predictor_reranks_with_the_look_and_keeps_its_top_k(crops_by_x):
+    from types import SimpleNamespace
+
+    from graspclip.robot.predictors import ModelPredictor, load_predictor
+
+    grasps = [Grasp(10, 10, 0, 10, 5, score=0.6), Grasp(80, 10, 0, 10, 5, score=0.5)]
+
+    class Model(FakeModel):
+        def predict(self, rgb, instruction, top_k=1):
+            return grasps[:top_k]
+
+    obs = SimpleNamespace(rgb=np.zeros((100, 100, 3), np.uint8), instruction="the b", top_k=1)
+    assert [g.x for g in ModelPredictor(Model())(obs)] == [10]
+    assert [g.x for g in ModelPredictor(Model(), look=two_category_look(beta=1.0))(obs)] == [80]
+    with pytest.raises(GraspclipError, match="oracle"):
+        load_predictor("oracle", second_look=True)

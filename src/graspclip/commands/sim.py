@@ -15,6 +15,8 @@ MEDIA_MAX_SIDE_PX, MEDIA_STRIDE = 160, 2  # small animations: a report shows eig
 def configure(parser) -> None:
     parser.add_argument("--model", default="oracle",
                         help="'oracle' (ground-truth grasps), 'shipped' or a model directory (default: oracle)")
+    parser.add_argument("--second-look", dest="second_look", action="store_true",
+                        help="rerank the model's top candidates by its second look (graspclip second-look)")
     parser.add_argument("--objects", type=int, default=1, help="objects per scene (default 1)")
     parser.add_argument("--clutter", choices=("light", "heavy"), default="light", help="clutter level (default light)")
     parser.add_argument("--all", action="store_true",
@@ -100,8 +102,8 @@ def _command(args) -> str:
                                  ("--instances", args.instances, None)):
         if value != default:
             parts += [flag, str(value)]
-    parts += [flag for flag, on in (("--checked-labels", args.checked_labels), ("--no-second-try", args.no_second_try),
-                                    ("--no-media", args.no_media)) if on]
+    parts += [flag for flag, on in (("--second-look", args.second_look), ("--checked-labels", args.checked_labels),
+                                    ("--no-second-try", args.no_second_try), ("--no-media", args.no_media)) if on]
     parts += ["--out", str(args.out)]
     return " ".join(shlex.quote(p) for p in parts)
 
@@ -226,7 +228,7 @@ def run(args) -> int:
     from ..robot.video import TrialRecorder, save_gif
 
     settings = dict(SETTINGS) if args.all else {setting_name(args.objects, args.clutter): (args.objects, args.clutter)}
-    predictor = load_predictor(args.model, seed=args.seed)
+    predictor = load_predictor(args.model, seed=args.seed, second_look=args.second_look)
     checker = GraspLabelChecker(Path(args.out) / CHECKS_JSON) if args.checked_labels else None
     top_k = DEFAULT_TOP_K if args.top_k is None else args.top_k
     runner = TrialRunner(predictor, image_size=args.image_size, top_k=top_k, instances=_instances(args.instances),

@@ -63,24 +63,37 @@ class OraclePredictor:
 
 
 class ModelPredictor:
-    """A trained model: ``model.predict(rgb, instruction, top_k)`` (e.g. GraspCLIP)."""
+    """A trained model: ``model.predict(rgb, instruction, top_k)`` (e.g. GraspCLIP); with ``look``
+    (a ``SecondLook``) its top candidates reordered by the model's second look."""
 
-    def __init__(self, model, name: str = "model") -> None:
+    def __init__(self, model, name: str = "model", look=None) -> None:
         self.model = model
         self.name = name
+        self.look = look
 
     def __call__(self, obs: Observation) -> list[Grasp]:
-        return list(self.model.predict(obs.rgb, obs.instruction, top_k=obs.top_k))
+        if self.look is None:
+            return list(self.model.predict(obs.rgb, obs.instruction, top_k=obs.top_k))
+        grasps = self.model.predict(obs.rgb, obs.instruction, top_k=max(obs.top_k, self.look.config.top_k))
+        return self.look.rerank(self.model, obs.rgb, obs.instruction, grasps)[:obs.top_k]
 
 
-def load_predictor(spec: str, seed: int = 0) -> Callable[[Observation], list[Grasp]]:
-    """``"oracle"``, ``"shipped"`` (the installed model) or a saved model directory."""
+def load_predictor(spec: str, seed: int = 0, second_look: bool = False) -> Callable[[Observation], list[Grasp]]:
+    """``"oracle"``, ``"shipped"`` (the installed model) or a saved model directory; ``second_look``:
+    with the model's second look (``graspclip.models.second_look``)."""
     if spec == "oracle":
+        if second_look:
+            raise GraspclipError("--second-look needs a model (--model shipped or a directory), not the oracle")
         return OraclePredictor(seed)
-    from ..models.graspclip import GraspCLIP
+    from ..models.graspclip import GraspCLIP, shipped_model_dir
 
     try:
         model = GraspCLIP.from_pretrained(None if spec == "shipped" else spec)
     except FileNotFoundError as exc:
         raise GraspclipError(f"--model {spec}: {exc}") from None
-    return ModelPredictor(model, name=spec)
+    look = None
+    if second_look:
+        from ..models.second_look import SecondLook
+
+        look = SecondLook.from_pretrained(shipped_model_dir() if spec == "shipped" else spec)
+    return ModelPredictor(model, name=f"{spec}+look" if second_look else spec, look=look)
