@@ -59,7 +59,7 @@ class CropLook:
     def __call__(self, rgb: np.ndarray, points: np.ndarray) -> np.ndarray:
         from PIL import Image
 
-        from graspclip.models.second_look import centre_features, crop_at
+        from graspclip.models.second_look import centre_features, crop_at, feature_dim
 
         out = []
         for j in range(0, len(points), self.batch):
@@ -69,7 +69,7 @@ class CropLook:
             images = torch.from_numpy(np.stack(crops)).permute(0, 3, 1, 2).float().div_(255.0)
             v = self.trunk(images)
             out.append(centre_features(v.mid, v.high).numpy())
-        return np.concatenate(out) if out else np.zeros((0, 112 + 320 + 320), np.float32)
+        return np.concatenate(out) if out else np.zeros((0, feature_dim(self.trunk.channels)), np.float32)
 
 
 def whole_image_reader(input_size: int):
@@ -193,11 +193,13 @@ def cmd_candidates(a) -> None:
 def cmd_crops(a) -> None:
     """A candidates file + each candidate centre's crop features (``crop``) -> ``--out``."""
     from graspclip.data.reader import DatasetReader
+    from graspclip.models.second_look import feature_dim
     from graspclip.train.second_look import KEY_PX
 
     d = dict(np.load(a.candidates))
     reader, look = DatasetReader(str(d["data"])), CropLook(a.crop_side, a.crop_input)
-    crop, start = np.zeros(d["xy"].shape[:2] + (752,), np.float32), time.time()
+    width = feature_dim(look.trunk.channels)
+    crop, start = np.zeros(d["xy"].shape[:2] + (width,), np.float32), time.time()
     for scene in np.unique(d["scene"]):
         rows = np.nonzero(d["scene"] == scene)[0]
         keys = np.round(d["xy"][rows] / KEY_PX).astype(int).reshape(-1, 2)  # candidates sharing a cell share a crop

@@ -62,15 +62,14 @@ def test_second_look_reorders_the_same_candidates(model_dir, image_path, tmp_pat
     import torch
 
     from graspclip.models.graspclip import GraspCLIP
-    from graspclip.models.second_look import SecondLook, SecondLookConfig
+    from graspclip.models.second_look import SecondLook, SecondLookConfig, feature_dim
 
     model = GraspCLIP.from_pretrained(model_dir)
     with_look = tmp_path / "model"
     shutil.copytree(model_dir, with_look)
-    mid, high = model.encoder.channels[1:]
     torch.manual_seed(0)
-    look = SecondLook(SecondLookConfig(categories=["a", "b", "c"], top_k=3, beta=5.0), mid + 2 * high,
-                      model.encoder.sentence_dim)
+    look = SecondLook(SecondLookConfig(categories=["a", "b", "c"], top_k=3, beta=5.0),
+                      feature_dim(model.encoder.channels), model.encoder.sentence_dim)
     look.save_pretrained(with_look)
     argv = ["predict", "--model", str(with_look), "--image", str(image_path), "--instruction", "cut", "--json"]
     assert main(argv + ["--top-k", "3"]) == 0

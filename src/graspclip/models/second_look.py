@@ -72,6 +72,11 @@ def centre_features(mid: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
     return torch.cat([read(mid), read(high), high.mean((2, 3))], 1)
 
 
+def feature_dim(channels: Sequence[int]) -> int:
+    """The width of :func:`centre_features` for an encoder's (low, mid, high) channels."""
+    return channels[1] + 2 * channels[2]
+
+
 def crop_features(model, rgb: np.ndarray, points: np.ndarray, side: int, size: int,
                   batch: int = 16) -> torch.Tensor:
     """The frozen encoder's :func:`centre_features` of crops around ``points`` (N, 2) of ``rgb``."""
@@ -81,8 +86,7 @@ def crop_features(model, rgb: np.ndarray, points: np.ndarray, side: int, size: i
             v = model.encode_visual(crop_batch(rgb, points[j:j + batch], side, size), fast=True)
             out.append(centre_features(v.mid.float().cpu(), v.high.float().cpu()))
     if not out:
-        mid, high = model.encoder.channels[1:]
-        return torch.zeros(0, mid + 2 * high)
+        return torch.zeros(0, feature_dim(model.encoder.channels))
     return torch.cat(out)
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..models.second_look import SecondLook, SecondLookConfig, crop_features, logit
+from ..models.second_look import SecondLook, SecondLookConfig, crop_features, feature_dim, logit
 
 POINTS_PER_OBJECT = 3
 CLASSIFIER_C = 0.1  # inverse L2 strength per sample, as scikit-learn's C (flat from 0.02 to 0.5 on data/val)
@@ -108,7 +108,7 @@ def collect_lists(model, data, config: SecondLookConfig, limit: int | None = Non
         if new:
             found = crop_features(model, rgb, np.array(new, np.float32) * KEY_PX, config.crop_side, config.crop_input)
             cache.update(zip(new, found))
-        feats = torch.zeros(k, sum(model.encoder.channels[1:]) + model.encoder.channels[2])
+        feats = torch.zeros(k, feature_dim(model.encoder.channels))
         quality, ok = torch.full((k,), -1.0), torch.zeros(k, dtype=torch.bool)  # quality -1: no candidate
         for j, (g, key) in enumerate(zip(ranked, keys)):
             feats[j], quality[j], ok[j] = cache[key], g.score, grasp_success(g, gts)
@@ -182,8 +182,7 @@ def fit_second_look(model, objects_data, lists_data, config: SecondLookConfig | 
 
     config = config or SecondLookConfig()
     config.categories = list(load_ontology().categories)
-    feature_dim = sum(model.encoder.channels[1:]) + model.encoder.channels[2]
-    look = SecondLook(config, feature_dim, model.encoder.sentence_dim)
+    look = SecondLook(config, feature_dim(model.encoder.channels), model.encoder.sentence_dim)
     features, labels = collect_objects(model, objects_data, config, object_scenes, log=log)
     fit_classifier(look, features, labels)
     lists = collect_lists(model, lists_data, config, list_limit, log=log)
