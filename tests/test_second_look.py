@@ -148,8 +148,11 @@ def test_the_robot_predictor_reranks_with_the_look_and_keeps_its_top_k(crops_by_
     grasps = [Grasp(10, 10, 0, 10, 5, score=0.6), Grasp(80, 10, 0, 10, 5, score=0.5)]
 
     class Model(FakeModel):
-        def predict(self, rgb, instruction, top_k=1):
-            return grasps[:top_k]
+        def encode_image(self, rgb):
+            return rgb
+
+        def predict(self, image, instruction, top_k=1, return_maps=False):
+            return (grasps[:top_k], {}) if return_maps else grasps[:top_k]
 
     obs = SimpleNamespace(rgb=np.zeros((100, 100, 3), np.uint8), instruction="the b", top_k=1)
     assert [g.x for g in ModelPredictor(Model())(obs)] == [10]

@@ -71,15 +71,14 @@ def run(args) -> int:
 
             look = SecondLook.from_pretrained(args.model or shipped_model_dir())
     encoding = model.encode_image(image)
-    top_k = max(args.top_k, look.config.top_k) if look is not None else args.top_k
-    grasps, maps = model.predict(encoding, args.instruction, top_k=top_k, return_maps=True)
     if look is not None:
-        grasps = look.rerank(model, to_rgb_uint8(image), args.instruction, grasps)[:args.top_k]
+        grasps, maps = look.predict(model, image, args.instruction, args.top_k, encoding=encoding, return_maps=True)
+    else:
+        grasps, maps = model.predict(encoding, args.instruction, top_k=args.top_k, return_maps=True)
     if len(grasps) < args.top_k:  # the map has fewer distinct peaks than asked for
         print(f"graspclip: note: found {len(grasps)} grasp(s) (distinct peaks of the quality map), fewer than "
               f"--top-k {args.top_k}", file=sys.stderr)
     if args.out:
-        from ..inference import to_rgb_uint8
         from ..viz import save_png
         from ..viz import overlay
 

@@ -2,6 +2,7 @@
 
     look = SecondLook.from_pretrained(model_dir)             # model_dir/second_look.{json,safetensors}
     grasps = look.rerank(model, rgb, instruction, grasps)    # the model's top-K, reordered
+    grasps = look.predict(model, rgb, instruction, top_k=1)  # model.predict with the look
 
 The whole-image network confuses look-alike tools (toothbrush and paintbrush, spatula and trowel); seen
 alone, zoomed, an object is named right more often. Each candidate centre gets a square crop of
@@ -134,6 +135,16 @@ class SecondLook(nn.Module):
         quality = torch.tensor([[g.score for g in head]], dtype=torch.float32)
         s = self.scores(quality, self.match(feats[None], sentence))[0]
         return [head[i] for i in torch.argsort(s, descending=True, stable=True).tolist()] + tail
+
+    @torch.inference_mode()
+    def predict(self, model, image, instruction: str, top_k: int = 1, encoding=None, return_maps: bool = False):
+        """``model.predict`` with this look: the model's top ``max(top_k, config.top_k)``, reranked, the
+        first ``top_k`` kept. ``encoding``: ``model.encode_image(image)`` if the caller has it already."""
+        encoding = model.encode_image(image) if encoding is None else encoding
+        out = model.predict(encoding, instruction, top_k=max(top_k, self.config.top_k), return_maps=return_maps)
+        grasps, maps = out if return_maps else (out, None)
+        grasps = self.rerank(model, image, instruction, grasps)[:top_k]
+        return (grasps, maps) if return_maps else grasps
 
     # ---- saving and loading ---------------------------------------------------------------
     def save_pretrained(self, directory) -> Path:

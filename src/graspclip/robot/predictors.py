@@ -74,8 +74,7 @@ class ModelPredictor:
     def __call__(self, obs: Observation) -> list[Grasp]:
         if self.look is None:
             return list(self.model.predict(obs.rgb, obs.instruction, top_k=obs.top_k))
-        grasps = self.model.predict(obs.rgb, obs.instruction, top_k=max(obs.top_k, self.look.config.top_k))
-        return self.look.rerank(self.model, obs.rgb, obs.instruction, grasps)[:obs.top_k]
+        return self.look.predict(self.model, obs.rgb, obs.instruction, top_k=obs.top_k)
 
 
 def load_predictor(spec: str, seed: int = 0, second_look: bool = False) -> Callable[[Observation], list[Grasp]]:
