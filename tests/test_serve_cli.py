@@ -62,3 +62,9 @@ def test_serve_starts_answers_and_stops_on_ctrl_c():
             raise
     assert proc.returncode == 0, out
     assert f"http://127.0.0.1:{port}/" in out and "2 worker(s)" in out
+
+
+def test_second_look_without_one_beside_the_model_is_a_one_line_error(capsys):
+    assert main(["serve", "--model", str(tiny_model_dir()), "--second-look"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has no second look" in err and "graspclip second-look" in err

@@ -24,6 +24,9 @@ def configure(parser) -> None:
                              f"then gets a 408, an answer not ready a 504 (default {DEFAULT_TIMEOUT_S:g})")
     parser.add_argument("--queue", type=int, default=DEFAULT_QUEUE_SIZE,
                         help=f"requests that may wait for a worker before a 503 (default {DEFAULT_QUEUE_SIZE})")
+    parser.add_argument("--second-look", dest="second_look", action="store_true",
+                        help="rerank the model's top candidates by its second look (its second_look.json, "
+                             "from `graspclip second-look`; slower)")
 
 
 def run(args) -> int:
@@ -42,18 +45,20 @@ def run(args) -> int:
     except ImportError:
         raise GraspclipError("`graspclip serve` needs FastAPI and uvicorn: pip install 'graspclip[serve]'") from None
     from ..serve.app import create_app
-    from ..serve.inference import configure_threads, load_models
+    from ..serve.inference import configure_threads, load_look, load_models
     from ..serve.limits import ServeLimits
     from ..serve.server import http_protocol
 
     from ..models.serialization import check_saved_model
 
     check_saved_model(args.model)  # a bad model directory is named before the slow load
+    look = load_look(args.model) if args.second_look else None  # small, and a missing one is named here
     threads = configure_threads(args.workers)
     models = load_models(args.model, args.workers)
-    app = create_app(models, ServeLimits(timeout_s=args.timeout, queue_size=args.queue), threads_per_worker=threads)
-    print(f"graspclip serve: {args.workers} worker(s) x {threads} thread(s), model {args.model or '(shipped)'}, "
-          f"http://{args.host}:{args.port}/", flush=True)
+    app = create_app(models, ServeLimits(timeout_s=args.timeout, queue_size=args.queue), threads_per_worker=threads,
+                     look=look)
+    print(f"graspclip serve: {args.workers} worker(s) x {threads} thread(s), model {args.model or '(shipped)'}"
+          f"{' with its second look' if look is not None else ''}, http://{args.host}:{args.port}/", flush=True)
     # One uvicorn process: the workers are threads inside it, so they share the loaded pool.
     # http_protocol: uvicorn's own, answering malformed HTTP in the service's JSON error shape.
     uvicorn.run(app, host=args.host, port=args.port, log_level="info", timeout_graceful_shutdown=5,

@@ -98,8 +98,10 @@ async def parse_body(request, limits: ServeLimits):
         await form.close()
 
 
-def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads_per_worker: int = 1):
-    """The ASGI app serving ``models`` (one per worker, see ``inference.load_models``)."""
+def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads_per_worker: int = 1,
+               look: Any = None):
+    """The ASGI app serving ``models`` (one per worker, see ``inference.load_models``); ``look``: the
+    models' second look (``inference.load_look``), which then reranks every answer."""
     try:
         from fastapi import FastAPI, Request
         from fastapi.exceptions import RequestValidationError
@@ -160,7 +162,7 @@ def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads
         except GraspclipError as exc:  # a library check the service's own did not anticipate
             raise ApiError(UNPROCESSABLE, "invalid_input", str(exc)) from None
         try:
-            future = pool.submit(lambda model: inference.run(model, req))
+            future = pool.submit(lambda model: inference.run(model, req, look))
         except PoolFull as exc:
             raise ApiError(UNAVAILABLE, "overloaded", f"{exc}; retry in a moment") from None
         remaining = max(0.0, limits.timeout_s - (time.monotonic() - start))
@@ -178,7 +180,7 @@ def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads
                               input_size=config.input_size, version=__version__, workers=pool.workers,
                               threads_per_worker=threads_per_worker, busy=pool.busy, waiting=pool.waiting,
                               queue_size=limits.queue_size, timeout_s=limits.timeout_s,
-                              poses_available=has_poses)
+                              poses_available=has_poses, second_look=look is not None)
 
     @app.get("/v1/examples", response_model=list[Example], summary="The web page's example scenes")
     async def examples():

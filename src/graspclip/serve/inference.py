@@ -2,7 +2,8 @@
 
 ``load_models`` loads the model once and deep-copies it per worker (a copy takes a fraction
 of a second; building each from its encoder packages takes seconds). ``run`` is the job a
-worker executes: encode, predict, and optionally the heatmap PNG and the gripper poses.
+worker executes: encode, predict (and rerank by the second look, with ``--second-look``), and
+optionally the heatmap PNG and the gripper poses.
 """
 
 from __future__ import annotations
@@ -58,10 +59,23 @@ def heatmap_png(quality: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def run(model: Any, req: GraspRequest) -> dict:
-    """One request on one worker's model -> the response body."""
+def load_look(model_dir: str | os.PathLike | None) -> Any:
+    """The second look saved beside the model (``graspclip.models.second_look``); one for every worker,
+    since it keeps no state between calls (the caches it uses are each worker's model's)."""
+    from ..models.graspclip import shipped_model_dir
+    from ..models.second_look import SecondLook
+
+    return SecondLook.from_pretrained(model_dir or shipped_model_dir())
+
+
+def run(model: Any, req: GraspRequest, look: Any = None) -> dict:
+    """One request on one worker's model (and the second look, if the service has one) -> the response body."""
     encoding = model.encode_image(req.image)
-    grasps, maps = model.predict(encoding, req.instruction, top_k=req.top_k, return_maps=True)
+    if look is not None:
+        grasps, maps = look.predict(model, req.image, req.instruction, req.top_k, encoding=encoding,
+                                    return_maps=True)
+    else:
+        grasps, maps = model.predict(encoding, req.instruction, top_k=req.top_k, return_maps=True)
     body = grasps_json(grasps)
     body["image_size"] = list(req.image_size)
     if req.heatmap:

@@ -61,6 +61,7 @@ class HealthResponse(BaseModel):
     queue_size: int
     timeout_s: float
     poses_available: bool
+    second_look: bool = False
 
 
 class Example(BaseModel):
