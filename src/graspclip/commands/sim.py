@@ -228,6 +228,7 @@ def run(args) -> int:
     from ..robot.video import TrialRecorder, save_gif
 
     settings = dict(SETTINGS) if args.all else {setting_name(args.objects, args.clutter): (args.objects, args.clutter)}
+    code = _code_version()  # the code that runs, read before a long run in which the checkout may change
     predictor = load_predictor(args.model, seed=args.seed, second_look=args.second_look)
     checker = GraspLabelChecker(Path(args.out) / CHECKS_JSON) if args.checked_labels else None
     top_k = DEFAULT_TOP_K if args.top_k is None else args.top_k
@@ -265,7 +266,7 @@ def run(args) -> int:
              f"top {top_k} grasps, {retry}.",
              "Trial times are wall-clock seconds on the machine that ran this, every protocol of a trial together "
              "(prediction, planning, search and physics).",
-             f"Code: {_code_version()}."]
+             f"Code: {code}."]
     name = getattr(predictor, "name", args.model)
     paths = write_report(args.out, results, name, args.seed, notes, media, _command(args))
     print()
