@@ -9,7 +9,9 @@ for each thread count times, interleaved so machine load hits both alike:
 
 * ``predict``: image + instruction -> grasps (letterbox, visual encoder, text encoder, fusion +
   decoder, peak decoding), the ``graspclip predict`` path;
-* ``reuse``: a new instruction on an already encoded image (text + fusion + decoding).
+* ``reuse``: a new instruction on an already encoded image (text + fusion + decoding);
+* ``look`` (with ``--second-look``, which needs ``--model``): ``predict`` with the model's second look
+  (``SecondLook.predict`` beside ``OnnxSecondLook.predict``), and whether their top-1 agree.
 
 PyTorch's text-feature cache is cleared before every call so both engines encode the text.
 Reports median and p90 in ms, and whether the top-1 grasps agree.
@@ -52,14 +54,23 @@ def summary(ms: list[float]) -> dict:
     return {"median_ms": round(statistics.median(ms), 1), "p90_ms": round(float(np.percentile(ms, 90)), 1)}
 
 
-def bench(torch_model, onnx_model, inputs, iterations: int) -> dict:
+def same(a, b) -> bool:
+    return abs(a.x - b.x) < 1e-3 and abs(a.y - b.y) < 1e-3 and a.theta == b.theta
+
+
+def bench(torch_model, onnx_model, inputs, iterations: int, looks=None) -> dict:
     def torch_predict(image, text):
         torch_model.clear_text_cache()
         return torch_model.predict(image, text, top_k=1)
 
-    times = {k: [] for k in ("torch_predict", "onnx_predict", "torch_reuse", "onnx_reuse")}
+    def torch_look(image, text):
+        torch_model.clear_text_cache()
+        return looks[0].predict(torch_model, image, text)
+
+    times = {k: [] for k in ("torch_predict", "onnx_predict", "torch_reuse", "onnx_reuse")
+             + (("torch_look", "onnx_look") if looks else ())}
     encoded = [(torch_model.encode_image(im), onnx_model.encode_image(im)) for im, _ in inputs]
-    agree = 0
+    agree = agree_look = 0
     for i in range(WARMUP + iterations):
         image, text = inputs[i % len(inputs)]
         enc_t, enc_o = encoded[i % len(inputs)]
@@ -68,13 +79,19 @@ def bench(torch_model, onnx_model, inputs, iterations: int) -> dict:
                   "onnx_predict": timed(lambda: onnx_model.predict(image, text)),
                   "torch_reuse": timed(lambda: torch_predict(enc_t, other)),
                   "onnx_reuse": timed(lambda: onnx_model.predict(enc_o, other))}
+        if looks:
+            sample["torch_look"] = timed(lambda: torch_look(image, text))
+            sample["onnx_look"] = timed(lambda: looks[1].predict(onnx_model, image, text))
         if i >= WARMUP:
             for k, v in sample.items():
                 times[k].append(v)
-            gt, go = torch_predict(image, text)[0], onnx_model.predict(image, text)[0]
-            agree += abs(gt.x - go.x) < 1e-3 and abs(gt.y - go.y) < 1e-3 and gt.theta == go.theta
+            agree += same(torch_predict(image, text)[0], onnx_model.predict(image, text)[0])
+            if looks:
+                agree_look += same(torch_look(image, text)[0], looks[1].predict(onnx_model, image, text)[0])
     out = {k: summary(v) for k, v in times.items()}
     out["top1_agree"] = f"{agree}/{iterations}"
+    if looks:
+        out["top1_agree_look"] = f"{agree_look}/{iterations}"
     return out
 
 
@@ -85,13 +102,17 @@ def main() -> int:
     p.add_argument("--iterations", type=int, default=30)
     p.add_argument("--threads", type=int, nargs="+", default=[1, os.cpu_count() or 1])
     p.add_argument("--json", help="also write the report here")
+    p.add_argument("--second-look", action="store_true", help="also time the model's second look (needs --model)")
     args = p.parse_args()
+    if args.second_look and not args.model:
+        p.error("--second-look needs --model (a directory with second_look.json)")
 
     import torch
 
     from graspclip.onnx.export import export_onnx
-    from graspclip.onnx.runtime import OnnxGraspModel
+    from graspclip.onnx.runtime import OnnxGraspModel, OnnxSecondLook
     from graspclip.models import GraspCLIP, ModelConfig
+    from graspclip.models.second_look import SecondLook
 
     if args.model:
         model = GraspCLIP.from_pretrained(args.model)
@@ -105,7 +126,8 @@ def main() -> int:
               "torch": torch.__version__, "loadavg_before": [round(v, 2) for v in os.getloadavg()], "runs": {}}
     with tempfile.TemporaryDirectory(prefix="bench-onnx-") as tmp:
         t0 = time.perf_counter()
-        export_onnx(model, tmp)
+        look = SecondLook.from_pretrained(args.model) if args.second_look else None
+        export_onnx(model, tmp, look=look)
         report["export_s"] = round(time.perf_counter() - t0, 1)
         import onnxruntime
 
@@ -113,7 +135,8 @@ def main() -> int:
         for threads in args.threads:
             torch.set_num_threads(threads)
             onnx_model = OnnxGraspModel.load(tmp, threads=threads)
-            report["runs"][f"{threads}_threads"] = bench(model, onnx_model, inputs, args.iterations)
+            looks = (look, OnnxSecondLook.load(tmp, threads=threads)) if look is not None else None
+            report["runs"][f"{threads}_threads"] = bench(model, onnx_model, inputs, args.iterations, looks)
     report["loadavg_after"] = [round(v, 2) for v in os.getloadavg()]
     print(json.dumps(report, indent=2))
     if args.json:

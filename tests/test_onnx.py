@@ -164,3 +164,32 @@ def test_unexportable_encoders_and_bad_directories_are_named(tmp_path):
     (tmp_path / fmt.CONFIG_NAME).write_text(json.dumps({"format": fmt.FORMAT, "format_version": 99}))
     with pytest.raises(GraspclipError, match="version 99"):
         OnnxGraspModel.load(tmp_path)
+
+
+def test_an_exported_second_look_reranks_as_pytorchs_does_without_loading_torch(tmp_path, torch_model):
+    from graspclip.inference import grasps_json
+    from graspclip.onnx.export import export_onnx
+    from helpers.looks import reordering_look
+    from helpers.serve import assert_same_grasps
+
+    image, text = example_array("kitchen"), "pick up the mug"
+    look = reordering_look(torch_model, image, text)
+    export_onnx(tiny_model_copy(), tmp_path, look=look)
+    expected = grasps_json(look.predict(torch_model, image, text, top_k=3))["grasps"]
+    plain = grasps_json(torch_model.predict(image, text, top_k=3))["grasps"]
+    assert expected[0] == plain[2]  # the look reorders: the test can fail
+    code = ("import sys; from graspclip.cli import main; rc = main(sys.argv[1:]); "
+            "print('torch loaded:', 'torch' in sys.modules, file=sys.stderr); sys.exit(rc)")
+    out = subprocess.run([sys.executable, "-c", code, "predict", "--onnx", str(tmp_path), "--image",
+                          str(EXAMPLES / "kitchen.png"), "--instruction", text, "--top-k", "3", "--json",
+                          "--second-look"], capture_output=True, text=True, check=True)
+    assert "torch loaded: False" in out.stderr
+    assert_same_grasps(json.loads(out.stdout)["grasps"], expected, abs_tol=PIXEL_TOL)
+
+
+def test_second_look_on_an_export_without_one_is_one_line(exported, capsys):
+    argv = ["predict", "--onnx", str(exported), "--image", str(EXAMPLES / "kitchen.png"),
+            "--instruction", "pick up the mug", "--second-look"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "graspclip export --second-look" in err

@@ -8,7 +8,7 @@ import torch
 
 from graspclip.errors import GraspclipError
 from graspclip.grasp import Grasp
-from graspclip.inference import PAD_VALUE
+from graspclip.inference import PAD_VALUE, crop_at
 from graspclip.models import second_look as sl
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -16,12 +16,12 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 def test_a_crop_is_centred_on_its_point_and_grey_beyond_the_edge():
     rgb = np.arange(10 * 10 * 3, dtype=np.uint8).reshape(10, 10, 3)
-    inside = sl.crop_at(rgb, 5, 5, 4)
+    inside = crop_at(rgb, 5, 5, 4)
     assert np.array_equal(inside, rgb[3:7, 3:7])
-    corner = sl.crop_at(rgb, 0, 0, 4)
+    corner = crop_at(rgb, 0, 0, 4)
     assert np.array_equal(corner[2:, 2:], rgb[:2, :2])
     assert (corner[:2] == PAD_VALUE).all() and (corner[:, :2] == PAD_VALUE).all()
-    assert (sl.crop_at(rgb, 100, 100, 4) == PAD_VALUE).all()
+    assert (crop_at(rgb, 100, 100, 4) == PAD_VALUE).all()
 
 
 def two_category_look(beta: float) -> sl.SecondLook:

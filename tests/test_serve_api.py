@@ -303,24 +303,12 @@ def test_the_documented_top_down_calibration_gives_poses_on_the_table(base):
 
 def test_with_a_second_look_the_service_answers_what_the_library_does_with_it():
     """``graspclip serve --second-look``: every answer reranked as ``SecondLook.predict`` reranks it."""
-    import torch
-
-    from graspclip.models.second_look import SecondLook, SecondLookConfig, crop_features, feature_dim
+    from helpers.looks import reordering_look
 
     reference = tiny_model_copy()
-    look = SecondLook(SecondLookConfig(categories=["a", "b", "c"], top_k=3, alpha=0.1, beta=5.0),
-                      feature_dim(reference.encoder.channels), reference.encoder.sentence_dim).eval()
     image, text = example_array("kitchen"), "pick up the mug"
-    top = reference.predict(image, text, top_k=3)
-    feats = crop_features(reference, image, np.array([[g.x, g.y] for g in top], np.float32), 128, 224)
-    with torch.no_grad():  # the third candidate's crop looks like a, the others like b and c; sentences ask for a
-        look.feature_mean.copy_(feats.mean(0))
-        look.feature_std.copy_(feats.std(0) + 1e-6)
-        look.classify.weight.copy_(((feats - look.feature_mean) / look.feature_std)[[2, 0, 1]])
-        look.classify.bias.zero_()
-        look.want.weight.zero_()
-        look.want.bias.copy_(torch.tensor([8.0, -8.0, -8.0]))
-    plain = grasps_json(top)["grasps"]
+    look = reordering_look(reference, image, text)
+    plain = grasps_json(reference.predict(image, text, top_k=3))["grasps"]
     expected = grasps_json(look.predict(reference, image, text, top_k=3))["grasps"]
     assert expected[0] == plain[2]  # this look does reorder: the test can fail
     with serving(create_app(tiny_models(1), LIMITS, look=look)) as url:

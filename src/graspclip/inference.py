@@ -9,7 +9,7 @@ normalises them to (H, W, 3) uint8; it warns where the conversion loses informat
 ``LetterboxTransform`` so predicted grasps come back in the *original* image's pixels.
 ``decode_grasps`` turns one image's maps into those grasps (never on the padding);
 ``grasps_json`` is the documented output of `graspclip predict --json` and the service;
-``is_blank`` the instruction test both apply.
+``is_blank`` the instruction test both apply; ``crops_at`` the second look's crops.
 """
 
 from __future__ import annotations
@@ -149,6 +149,26 @@ def letterbox(rgb: np.ndarray, size: int) -> tuple[np.ndarray, LetterboxTransfor
     ox, oy = (size - nw) // 2, (size - nh) // 2
     canvas[oy:oy + nh, ox:ox + nw] = rgb
     return canvas, LetterboxTransform((h, w), size, scale, (ox, oy), (ox, oy, nw, nh))
+
+
+def crop_at(rgb: np.ndarray, x: float, y: float, side: int) -> np.ndarray:
+    """The (side, side, 3) square of ``rgb`` centred on (x, y), grey beyond the image's edge."""
+    x0, y0 = int(round(x - side / 2)), int(round(y - side / 2))
+    out = np.full((side, side, 3), PAD_VALUE, np.uint8)
+    h, w = rgb.shape[:2]
+    sy, sx, ey, ex = max(0, y0), max(0, x0), min(h, y0 + side), min(w, x0 + side)
+    if ey > sy and ex > sx:
+        out[sy - y0:ey - y0, sx - x0:ex - x0] = rgb[sy:ey, sx:ex]
+    return out
+
+
+def crops_at(rgb: np.ndarray, points: np.ndarray, side: int, size: int) -> np.ndarray:
+    """(N, size, size, 3) uint8: the ``side``-pixel squares centred on ``points`` (N, 2), resized
+    bilinearly: what a model's second look sees (``graspclip.models.second_look``)."""
+    from PIL import Image
+
+    return np.stack([np.asarray(Image.fromarray(crop_at(rgb, x, y, side)).resize((size, size), Image.BILINEAR))
+                     for x, y in points]) if len(points) else np.zeros((0, size, size, 3), np.uint8)
 
 
 def sigmoid(x: np.ndarray) -> np.ndarray:

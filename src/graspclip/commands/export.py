@@ -9,6 +9,8 @@ HELP = "Export a model to ONNX (for `graspclip predict --onnx DIR` and ONNX Runt
 def configure(parser) -> None:
     parser.add_argument("--model", default=None, help="model directory (default: the shipped model)")
     parser.add_argument("--out", required=True, help="directory to write the ONNX files and their config into")
+    parser.add_argument("--second-look", dest="second_look", action="store_true",
+                        help="also export the model's second look (its second_look.json) as second_look.onnx")
 
 
 def run(args) -> int:
@@ -24,7 +26,13 @@ def run(args) -> int:
     from ..models.serialization import check_saved_model
 
     check_saved_model(args.model)  # a bad model directory is named before the slow load
-    out = export_onnx(GraspCLIP.from_pretrained(args.model), args.out)
-    print(f"wrote {out} (visual.onnx, text.onnx, fusion.onnx, tokenizer.json, graspclip_onnx.json); "
-          f"checked against PyTorch")
+    look = None
+    if args.second_look:
+        from ..models.graspclip import shipped_model_dir
+        from ..models.second_look import SecondLook
+
+        look = SecondLook.from_pretrained(args.model or shipped_model_dir())
+    out = export_onnx(GraspCLIP.from_pretrained(args.model), args.out, look=look)
+    files = "visual.onnx, text.onnx, fusion.onnx" + (", second_look.onnx" if look is not None else "")
+    print(f"wrote {out} ({files}, tokenizer.json, graspclip_onnx.json); checked against PyTorch")
     return 0

@@ -49,8 +49,6 @@ def run(args) -> int:
         raise GraspclipError(f"--top-k must be >= 1, got {args.top_k}")
     if args.onnx and args.model:
         raise GraspclipError("give --model or --onnx, not both")
-    if args.onnx and args.second_look:
-        raise GraspclipError("--second-look runs on the PyTorch model; give --model, not --onnx")
     if args.out:
         check_output_file(args.out)
     image = load_image(args.image, min_side=MIN_IMAGE_SIDE)
@@ -59,6 +57,10 @@ def run(args) -> int:
         from ..onnx.runtime import OnnxGraspModel
 
         model = OnnxGraspModel.load(args.onnx)
+        if args.second_look:
+            from ..onnx.runtime import OnnxSecondLook
+
+            look = OnnxSecondLook.load(args.onnx)
     else:
         from ..models.graspclip import GraspCLIP
         from ..models.serialization import check_saved_model

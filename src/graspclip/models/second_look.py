@@ -17,7 +17,7 @@ candidates are sorted by it. ``graspclip.train.second_look`` fits it (docs/train
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Sequence
 
@@ -29,41 +29,17 @@ from torch import nn
 from ..errors import GraspclipError
 from ..fileio import write_text_atomic
 from ..grasp import Grasp
-from ..inference import PAD_VALUE, to_rgb_uint8
+from ..inference import crops_at
+from ..reranking import Reranker, SecondLookConfig
 
 CONFIG_NAME = "second_look.json"
 WEIGHTS_NAME = "second_look.safetensors"
 MATCH_FLOOR = 1e-4  # keeps log(match) finite where the classifier rules every wanted category out
 
 
-@dataclass
-class SecondLookConfig:
-    categories: list[str] = field(default_factory=list)  # the classifier's outputs, in order
-    crop_side: int = 128  # original image pixels
-    crop_input: int = 224  # the crop's side as the encoder sees it
-    top_k: int = 3  # candidates reranked (chosen on data/val: docs/training.md, "A second look")
-    alpha: float = 1.0  # weight of the model's own logit
-    beta: float = 0.0  # weight of the crop's match with the instruction
-
-
-def crop_at(rgb: np.ndarray, x: float, y: float, side: int) -> np.ndarray:
-    """The (side, side, 3) square of ``rgb`` centred on (x, y), grey beyond the image's edge."""
-    x0, y0 = int(round(x - side / 2)), int(round(y - side / 2))
-    out = np.full((side, side, 3), PAD_VALUE, np.uint8)
-    h, w = rgb.shape[:2]
-    sy, sx, ey, ex = max(0, y0), max(0, x0), min(h, y0 + side), min(w, x0 + side)
-    if ey > sy and ex > sx:
-        out[sy - y0:ey - y0, sx - x0:ex - x0] = rgb[sy:ey, sx:ex]
-    return out
-
-
 def crop_batch(rgb: np.ndarray, points: np.ndarray, side: int, size: int) -> torch.Tensor:
     """(N, 3, size, size) float crops in [0, 1] centred on ``points`` (N, 2) original pixels."""
-    from PIL import Image
-
-    crops = [np.asarray(Image.fromarray(crop_at(rgb, x, y, side)).resize((size, size), Image.BILINEAR))
-             for x, y in points]
-    return torch.from_numpy(np.stack(crops)).permute(0, 3, 1, 2).float().div_(255.0)
+    return torch.from_numpy(crops_at(rgb, points, side, size)).permute(0, 3, 1, 2).float().div_(255.0)
 
 
 def centre_features(mid: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
@@ -92,10 +68,11 @@ def crop_features(model, rgb: np.ndarray, points: np.ndarray, side: int, size: i
 
 
 def logit(q: torch.Tensor) -> torch.Tensor:
-    return torch.logit(q.clamp(1e-6, 1 - 1e-6))
+    q = q.clamp(1e-6, 1 - 1e-6)
+    return torch.log(q) - torch.log1p(-q)  # torch.logit, in ops ONNX has
 
 
-class SecondLook(nn.Module):
+class SecondLook(nn.Module, Reranker):
     """The crop classifier and the instruction's wanted categories (weights), with their config."""
 
     def __init__(self, config: SecondLookConfig, feature_dim: int, sentence_dim: int):
@@ -120,31 +97,13 @@ class SecondLook(nn.Module):
         return self.config.alpha * logit(quality) + self.config.beta * match
 
     @torch.inference_mode()
-    def rerank(self, model, rgb, instruction: str, grasps: Sequence[Grasp],
-               scale: float = 1.0) -> list[Grasp]:
-        """``grasps`` (the model's, best first, in pixels of ``rgb``) with the first ``top_k`` reordered.
-        ``scale``: pixels of ``rgb`` per original image pixel (a letterboxed input's), for the crop's side."""
-        head, tail = list(grasps[:self.config.top_k]), list(grasps[self.config.top_k:])
-        if len(head) < 2:
-            return list(grasps)
+    def candidate_scores(self, model, rgb: np.ndarray, instruction: str, head: Sequence[Grasp],
+                         side: int) -> np.ndarray:
         points = np.array([[g.x, g.y] for g in head], np.float32)
-        rgb = to_rgb_uint8(rgb)  # any image predict takes
-        side = max(1, round(self.config.crop_side * scale))
         feats = crop_features(model, rgb, points, side, self.config.crop_input)
         sentence = model.encode_text([instruction]).sentence.float().cpu()
         quality = torch.tensor([[g.score for g in head]], dtype=torch.float32)
-        s = self.scores(quality, self.match(feats[None], sentence))[0]
-        return [head[i] for i in torch.argsort(s, descending=True, stable=True).tolist()] + tail
-
-    @torch.inference_mode()
-    def predict(self, model, image, instruction: str, top_k: int = 1, encoding=None, return_maps: bool = False):
-        """``model.predict`` with this look: the model's top ``max(top_k, config.top_k)``, reranked, the
-        first ``top_k`` kept. ``encoding``: ``model.encode_image(image)`` if the caller has it already."""
-        encoding = model.encode_image(image) if encoding is None else encoding
-        out = model.predict(encoding, instruction, top_k=max(top_k, self.config.top_k), return_maps=return_maps)
-        grasps, maps = out if return_maps else (out, None)
-        grasps = self.rerank(model, image, instruction, grasps)[:top_k]
-        return (grasps, maps) if return_maps else grasps
+        return self.scores(quality, self.match(feats[None], sentence))[0].numpy()
 
     # ---- saving and loading ---------------------------------------------------------------
     def save_pretrained(self, directory) -> Path:

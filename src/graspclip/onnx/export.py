@@ -1,4 +1,5 @@
-"""GraspCLIP -> three ONNX graphs (visual encoder, text encoder, fusion + decoder) and a config.
+"""GraspCLIP -> three ONNX graphs (visual encoder, text encoder, fusion + decoder) and a config;
+optionally a fourth, the model's second look (``graspclip.models.second_look``).
 
 Why three graphs and not one: an image is encoded once and reused for many instructions (as
 ``GraspCLIP.encode_image`` allows), and the text encoder's tokenizer is not a graph: it ships
@@ -14,6 +15,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 import warnings
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +72,22 @@ class FusionGraph(nn.Module):
         return out["quality"], out["angle"], out["width"]
 
 
+class LookGraph(nn.Module):
+    """The second look's scores of K crops (``SecondLook.candidate_scores`` after the cropping):
+    the model's frozen encoder on the crops, their centre features, the classifier's match with the
+    sentence's wanted categories, and the weighted sum with the model's own logit."""
+
+    def __init__(self, model: nn.Module, look: nn.Module):
+        super().__init__()
+        self.model, self.look = model, look
+
+    def forward(self, crops, sentence, quality):
+        from ..models.second_look import centre_features
+
+        v = self.model.encode_visual(crops)
+        return self.look.scores(quality, self.look.match(centre_features(v.mid, v.high)[None], sentence))
+
+
 def _text_parts(model):
     text = model.encoder.text
     tokenizer, transformer = getattr(text, "tokenizer", None), getattr(text, "model", None)
@@ -102,9 +120,21 @@ def _check(path: Path, feeds: dict, expected, what: str) -> None:
                                  f"{a.shape} vs {tuple(b.shape)}, max |diff| {err:.3g}")
 
 
+def _export_look(model, look, sentence: torch.Tensor, path: Path) -> None:
+    g = torch.Generator().manual_seed(CHECK_SEED)
+    size, k = look.config.crop_input, look.config.top_k
+    crops, quality = torch.rand(k, 3, size, size, generator=g), torch.rand(1, k, generator=g)
+    graph = LookGraph(model, look.eval())
+    axes = {"crops": {0: "candidates"}, "quality": {1: "candidates"}, "scores": {1: "candidates"}}
+    _export(graph, (crops, sentence, quality), path, fmt.LOOK_INPUTS, fmt.LOOK_OUTPUTS, axes)
+    _check(path, {"crops": crops, "sentence": sentence, "quality": quality}, (graph(crops, sentence, quality),),
+           "second look")
+
+
 @torch.inference_mode(False)
-def export_onnx(model, out_dir: str | Path) -> Path:
-    """Write the three graphs, the tokenizer and ``graspclip_onnx.json`` into ``out_dir``."""
+def export_onnx(model, out_dir: str | Path, look=None) -> Path:
+    """Write the three graphs, the tokenizer and ``graspclip_onnx.json`` into ``out_dir``; with
+    ``look`` (the model's ``SecondLook``) a fourth graph, ``second_look.onnx``."""
     from .. import __version__
 
     tokenizer, transformer = _text_parts(model)
@@ -141,8 +171,11 @@ def export_onnx(model, out_dir: str | Path) -> Path:
             # Checked against the *unpadded* torch path: padding must change nothing.
             expected = fusion(low, mid, high, sentence, tokens, mask[:, :n])
             _check(tmp / fmt.FUSION, dict(zip(fmt.FUSION_INPUTS, args)), expected, "fusion + decoder")
+            if look is not None:
+                _export_look(model, look, sentence, tmp / fmt.LOOK)
         tokenizer.backend_tokenizer.save(str(tmp / fmt.TOKENIZER))
-        fmt.write_config(tmp, model.config.to_dict(), max_tokens, __version__)
+        fmt.write_config(tmp, model.config.to_dict(), max_tokens, __version__,
+                         asdict(look.config) if look is not None else None)
         for item in tmp.iterdir():  # all checked: move into place
             item.replace(out_dir / item.name)
     finally:

@@ -4,6 +4,8 @@
     DIR/text.onnx         input_ids, attention_mask, token_type_ids (1, T) int64 -> sentence, tokens
     DIR/fusion.onnx       low, mid, high, sentence, tokens (1, MAX_T, D), mask (1, MAX_T) bool
                                                                         -> quality, angle, width (logits)
+    DIR/second_look.onnx  (optional) crops (K, 3, C, C) in [0, 1], sentence (1, D), quality (1, K)
+                                                                        -> scores (1, K)
     DIR/tokenizer.json    the text encoder's tokenizer (Hugging Face ``tokenizers`` format)
     DIR/graspclip_onnx.json   this format's version, the model config (codec included), opset
 
@@ -23,20 +25,25 @@ from ..errors import GraspclipError
 FORMAT = "graspclip-onnx"
 FORMAT_VERSION = 1
 CONFIG_NAME = "graspclip_onnx.json"
-VISUAL, TEXT, FUSION = "visual.onnx", "text.onnx", "fusion.onnx"
+VISUAL, TEXT, FUSION, LOOK = "visual.onnx", "text.onnx", "fusion.onnx", "second_look.onnx"
 TOKENIZER = "tokenizer.json"
 OPSET = 17  # LayerNormalization is a single op from 17 on
 VISUAL_INPUTS, VISUAL_OUTPUTS = ("images",), ("low", "mid", "high")
 TEXT_INPUTS, TEXT_OUTPUTS = ("input_ids", "attention_mask", "token_type_ids"), ("sentence", "tokens")
 FUSION_INPUTS = ("low", "mid", "high", "sentence", "tokens", "mask")
 FUSION_OUTPUTS = ("quality", "angle", "width")
+LOOK_INPUTS, LOOK_OUTPUTS = ("crops", "sentence", "quality"), ("scores",)
 
 
-def write_config(out_dir: Path, model_config: dict, max_tokens: int, version: str) -> Path:
+def write_config(out_dir: Path, model_config: dict, max_tokens: int, version: str,
+                 second_look: dict | None = None) -> Path:
+    """``second_look``: the exported second look's config (``SecondLookConfig`` as a dict), if any."""
+    files = {"visual": VISUAL, "text": TEXT, "fusion": FUSION, "tokenizer": TOKENIZER}
     doc = {"format": FORMAT, "format_version": FORMAT_VERSION, "graspclip_version": version, "opset": OPSET,
-           "max_tokens": max_tokens, "files": {"visual": VISUAL, "text": TEXT, "fusion": FUSION,
-                                               "tokenizer": TOKENIZER},
+           "max_tokens": max_tokens, "files": files | ({"second_look": LOOK} if second_look else {}),
            "model_config": model_config}
+    if second_look:
+        doc["second_look"] = second_look
     path = Path(out_dir) / CONFIG_NAME
     path.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return path
@@ -57,7 +64,7 @@ def read_config(directory: str | Path) -> dict:
     if doc.get("format_version") != FORMAT_VERSION:
         raise GraspclipError(f"{path}: format version {doc.get('format_version')!r}; this graspclip reads "
                              f"version {FORMAT_VERSION} (re-export the model)")
-    for name in (VISUAL, TEXT, FUSION, TOKENIZER):
+    for name in (VISUAL, TEXT, FUSION, TOKENIZER) + ((LOOK,) if doc.get("second_look") else ()):
         if not (directory / name).is_file():
             raise GraspclipError(f"{directory}: {name} is missing; re-export the model")
     return doc

@@ -2,6 +2,8 @@
 
     model = OnnxGraspModel.load("export/")
     grasps = model.predict(rgb, "use the knife to cut the apple", top_k=3)
+    look = OnnxSecondLook.load("export/")           # an export made with `graspclip export --second-look`
+    grasps = look.predict(model, rgb, "use the knife to cut the apple", top_k=3)
 
 The pre- and post-processing are graspclip's torch-free core (``graspclip.inference``: letterbox,
 and decoding through the model config's ``GraspMapCodec``), the very code ``GraspCLIP.predict``
@@ -18,9 +20,20 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GraspclipError
-from ..inference import LetterboxTransform, decode_grasps, letterbox, sigmoid, to_rgb_uint8
+from ..inference import LetterboxTransform, crops_at, decode_grasps, letterbox, sigmoid, to_rgb_uint8
 from ..maps import GraspMapCodec
+from ..reranking import Reranker, SecondLookConfig
 from . import format as fmt
+
+
+def _session(path: Path, threads: int | None):
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    if threads:
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
 
 @dataclass
@@ -34,7 +47,7 @@ class OnnxImageEncoding:
 class OnnxGraspModel:
     def __init__(self, directory: str | os.PathLike, threads: int | None = None):
         try:
-            import onnxruntime as ort
+            import onnxruntime  # noqa: F401 - named here, with tokenizers, if missing
             from tokenizers import Tokenizer
         except ImportError as exc:
             raise GraspclipError(f"running an ONNX export needs onnxruntime and tokenizers "
@@ -46,12 +59,7 @@ class OnnxGraspModel:
         self.map_size = int(self.config["map_size"])
         self.codec = GraspMapCodec.from_dict(self.config["codec"])
         self.max_tokens = int(doc["max_tokens"])
-        options = ort.SessionOptions()
-        if threads:
-            options.intra_op_num_threads = threads
-            options.inter_op_num_threads = 1
-        self.sessions = {name: ort.InferenceSession(str(self.directory / getattr(fmt, name.upper())), options,
-                                                    providers=["CPUExecutionProvider"])
+        self.sessions = {name: _session(self.directory / getattr(fmt, name.upper()), threads)
                          for name in ("visual", "text", "fusion")}
         self.tokenizer = Tokenizer.from_file(str(self.directory / fmt.TOKENIZER))
         self.tokenizer.no_padding()  # one instruction at a time: nothing to pad
@@ -96,3 +104,30 @@ class OnnxGraspModel:
             "low": low, "mid": mid, "high": high, "sentence": sentence, "tokens": tokens, "mask": mask})
         return decode_grasps(self.codec, enc.transform, sigmoid(quality[0, 0]), angle[0], sigmoid(width[0, 0]),
                              top_k, return_maps)
+
+
+class OnnxSecondLook(Reranker):
+    """The second look of an export made with ``graspclip export --second-look`` (``second_look.onnx``):
+    ``rerank`` and ``predict`` as ``SecondLook``'s, with an ``OnnxGraspModel``."""
+
+    def __init__(self, directory: str | os.PathLike, threads: int | None = None):
+        directory = Path(directory)
+        doc = fmt.read_config(directory)
+        if not doc.get("second_look"):
+            raise GraspclipError(f"{directory}: this export has no second look; export the model with "
+                                 "`graspclip export --second-look`")
+        self.config = SecondLookConfig(**doc["second_look"])
+        self.session = _session(directory / fmt.LOOK, threads)
+
+    @classmethod
+    def load(cls, directory: str | os.PathLike, threads: int | None = None) -> "OnnxSecondLook":
+        return cls(directory, threads)
+
+    def candidate_scores(self, model, rgb, instruction, head, side) -> np.ndarray:
+        points = np.array([[g.x, g.y] for g in head], np.float32)
+        crops = crops_at(rgb, points, side, self.config.crop_input).astype(np.float32).transpose(0, 3, 1, 2) / 255.0
+        sentence = model.encode_text(instruction)[0]
+        quality = np.array([[g.score for g in head]], np.float32)
+        [scores] = self.session.run(list(fmt.LOOK_OUTPUTS), {"crops": np.ascontiguousarray(crops),
+                                                             "sentence": sentence, "quality": quality})
+        return scores[0]
