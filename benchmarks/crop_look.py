@@ -57,16 +57,11 @@ class CropLook:
 
     @torch.inference_mode()
     def __call__(self, rgb: np.ndarray, points: np.ndarray) -> np.ndarray:
-        from PIL import Image
-
-        from graspclip.models.second_look import centre_features, crop_at, feature_dim
+        from graspclip.models.second_look import centre_features, crop_batch, feature_dim
 
         out = []
         for j in range(0, len(points), self.batch):
-            crops = [np.asarray(Image.fromarray(crop_at(rgb, x, y, self.side)).resize((self.input,) * 2,
-                                                                                    Image.BILINEAR))
-                     for x, y in points[j:j + self.batch]]
-            images = torch.from_numpy(np.stack(crops)).permute(0, 3, 1, 2).float().div_(255.0)
+            images = crop_batch(rgb, points[j:j + self.batch], self.side, self.input)
             v = self.trunk(images)
             out.append(centre_features(v.mid, v.high).numpy())
         return np.concatenate(out) if out else np.zeros((0, feature_dim(self.trunk.channels)), np.float32)
@@ -270,6 +265,65 @@ def cmd_fit(a) -> None:
         report(look, path)
 
 
+def cmd_crossfit(a) -> None:
+    """The classifier on the objects' crops and on the training lists' own candidate crops, with alpha and
+    beta fitted on cross-fitted matches (each fold of scenes scored by a classifier that never saw it),
+    beside the objects-only and the in-sample fits, on the same files."""
+    from dataclasses import replace
+
+    from graspclip.models.second_look import SecondLook, SecondLookConfig
+    from graspclip.train.second_look import fit_classifier as fit_linear
+    from graspclip.train.second_look import fit_want, fit_weights
+
+    objects, train = np.load(a.objects), np.load(a.train)
+    categories = [str(c) for c in train["categories"]]
+    index = {c: i for i, c in enumerate(categories)}
+    ox = torch.tensor(objects["crop"])
+    oy = torch.tensor([index[str(c)] for c in objects["category"]])
+    lists, k = lists_of(train, a.k), a.k
+    under = torch.tensor(train["under"][:, :k])
+    on = under >= 0  # candidates on an object: named by the object under the centre
+    n = len(under)
+
+    def look_on(samples: torch.Tensor, C: float) -> SecondLook:
+        look = SecondLook(SecondLookConfig(categories=categories, top_k=k), ox.shape[1], lists["sentence"].shape[1])
+        m = on & samples[:, None]
+        fit_linear(look, torch.cat([ox, lists["features"][m]]), torch.cat([oy, under[m]]), C)
+        return look
+
+    scenes = np.unique(train["scene"])
+    fold_of = dict(zip(scenes, np.random.default_rng(0).permutation(len(scenes)) % a.folds))
+    fold = torch.tensor([fold_of[s] for s in train["scene"]])
+    base = look_on(torch.zeros(n, dtype=torch.bool), a.C)
+    fit_want(base, lists["sentence"], lists["want"], lists["present"])
+    fit_weights(base, lists)
+    looks = {"objects only": base}
+    for C in a.joint_C:
+        joint = look_on(torch.ones(n, dtype=torch.bool), C)
+        joint.want.load_state_dict(base.want.state_dict())
+        match = torch.zeros(n, k)
+        for f in range(a.folds):
+            part = look_on(fold != f, C)
+            part.want.load_state_dict(base.want.state_dict())
+            with torch.no_grad():
+                match[fold == f] = part.match(lists["features"][fold == f], lists["sentence"][fold == f])
+        insample = SecondLook(replace(joint.config), ox.shape[1], lists["sentence"].shape[1])
+        insample.load_state_dict(joint.state_dict())
+        fit_weights(insample, lists)
+        fit_weights(joint, lists, match)
+        looks[f"with candidates, C {C}, in-sample weights"] = insample
+        looks[f"with candidates, C {C}, cross-fitted weights"] = joint
+    for name, look in looks.items():
+        print(f"{name}: alpha {look.config.alpha:.3f}, beta {look.config.beta:.3f}")
+        for path in a.eval:
+            d = np.load(path)
+            u = torch.tensor(d["under"][:, :k])
+            with torch.no_grad():
+                named = look.category_log_probs(torch.tensor(d["crop"][:, :k])).argmax(-1)
+            print(f"  candidate crops named right {100 * (named == u)[u >= 0].float().mean():.1f} %")
+            report(look, path)
+
+
 def cmd_check(a) -> None:
     """A saved second look (``graspclip second-look``) on candidates files."""
     from graspclip.models.second_look import SecondLook
@@ -311,13 +365,21 @@ def main() -> None:
     s.add_argument("--k", type=int, default=5)
     s.add_argument("--C", type=float, default=0.1)
     s.add_argument("--with-candidates", action="store_true", help="train the classifier on --train's crops too")
+    s = sub.add_parser("crossfit")
+    s.add_argument("--objects", required=True)
+    s.add_argument("--train", required=True)
+    s.add_argument("--eval", nargs="*", default=[])
+    s.add_argument("--k", type=int, default=3)
+    s.add_argument("--C", type=float, default=0.1)
+    s.add_argument("--joint-C", type=float, nargs="+", default=[0.1])
+    s.add_argument("--folds", type=int, default=5)
     s = sub.add_parser("check")
     s.add_argument("--look", required=True, help="a directory with a saved second look")
     s.add_argument("--eval", nargs="+", required=True, help="candidates files with crops")
     a = p.parse_args()
     torch.set_num_threads(getattr(a, "threads", 2))
     {"objects": cmd_objects, "candidates": cmd_candidates, "crops": cmd_crops, "probe": cmd_probe,
-     "fit": cmd_fit, "check": cmd_check}[a.command](a)
+     "fit": cmd_fit, "crossfit": cmd_crossfit, "check": cmd_check}[a.command](a)
 
 
 if __name__ == "__main__":

@@ -154,10 +154,13 @@ def fit_want(look: SecondLook, sentence: torch.Tensor, want: torch.Tensor, prese
         opt.step()
 
 
-def fit_weights(look: SecondLook, lists: dict[str, torch.Tensor]) -> None:
-    """alpha and beta by the listwise softmax over the lists where the order matters."""
-    with torch.no_grad():
-        match = look.match(lists["features"], lists["sentence"])
+def fit_weights(look: SecondLook, lists: dict[str, torch.Tensor], match: torch.Tensor | None = None) -> None:
+    """alpha and beta by the listwise softmax over the lists where the order matters. ``match``: the
+    candidates' (N, K) log-match, if not the look's own (e.g. cross-fitted, from classifiers that never
+    saw these candidates)."""
+    if match is None:
+        with torch.no_grad():
+            match = look.match(lists["features"], lists["sentence"])
     lq, ok, valid = logit(lists["quality"]), lists["ok"], lists["quality"] >= 0
     keep = ok.any(1) & ~ok.all(1)
     ab = torch.tensor([1.0, 0.0], requires_grad=True)
