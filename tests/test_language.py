@@ -31,11 +31,16 @@ MIN_OBJECT_RATE = 0.5
 def probes():
     from graspclip.scenes import SceneConfig, SceneGenerator
 
+    from graspclip.models.graspclip import shipped_model_dir
+    from graspclip.models.second_look import SecondLook
+
     torch.set_num_threads(1)
     model = GraspCLIP.from_pretrained()
+    look = SecondLook.from_pretrained(shipped_model_dir())
     gen = SceneGenerator(SceneConfig(image_size=320))
     try:
-        yield {"part": part_probe(model, gen, CASES, seed=SEED), "object": object_probe(model, gen, CASES, seed=SEED)}
+        yield {"part": part_probe(model, gen, CASES, seed=SEED), "object": object_probe(model, gen, CASES, seed=SEED),
+               "object_look": object_probe(model, gen, CASES, seed=SEED, look=look)}
     finally:
         gen.close()
 
@@ -48,3 +53,8 @@ def test_different_tasks_put_the_grasp_on_different_parts(probes):
 def test_different_object_names_put_the_grasp_on_different_objects(probes):
     r = probes["object"]
     assert r.n == CASES and r.rate >= MIN_OBJECT_RATE, f"object probe {r.hits}/{r.n}"
+
+
+def test_with_its_second_look_the_grasp_still_follows_the_named_object(probes):
+    r = probes["object_look"]
+    assert r.n == CASES and r.rate >= MIN_OBJECT_RATE, f"object probe with the second look {r.hits}/{r.n}"

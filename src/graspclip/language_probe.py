@@ -8,7 +8,8 @@ Two probes, each scored by where the top-1 grasp lands in the scene's part segme
   lands on the object its instruction names.
 
 Chance for the object probe with two objects is about 1/4 (each grasp on the named object with
-probability ~1/2); the part probe's chance is lower still.
+probability ~1/2); the part probe's chance is lower still. ``look``: the model's second look
+(``graspclip.models.second_look``), which then reranks each top-1 as ``predict --second-look`` does.
 """
 
 from __future__ import annotations
@@ -53,7 +54,13 @@ def _instances(category: str) -> list[str]:
     return [inst.instance_id for inst in instances_of(category)]
 
 
-def part_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
+def _top1(model, look, scene, encoding, text: str) -> Grasp:
+    if look is None:
+        return model.predict(encoding, text)[0]
+    return look.predict(model, scene.rgb, text, encoding=encoding)[0]
+
+
+def part_probe(model, generator, cases: int, seed: int = 0, look=None) -> ProbeResult:
     from .ontology import load_ontology
 
     ont = load_ontology()
@@ -68,14 +75,14 @@ def part_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
         encoding = model.encode_image(scene.rgb)
         ok = True
         for task, text in tasks:
-            obj, part = _labels_at(scene, model.predict(encoding, text)[0])
+            obj, part = _labels_at(scene, _top1(model, look, scene, encoding, text))
             ok &= obj == 0 and part in ont.affordance(category, task)
         hits += ok
         n += 1
     return ProbeResult("part", hits, n)
 
 
-def object_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
+def object_probe(model, generator, cases: int, seed: int = 0, look=None) -> ProbeResult:
     from .ontology import load_ontology
 
     ont = load_ontology()
@@ -90,7 +97,7 @@ def object_probe(model, generator, cases: int, seed: int = 0) -> ProbeResult:
         for index, category in enumerate(pair):
             task = ont.tasks_for(category)[0]
             _, text = ont.sample_instruction(rng, task, category=category)
-            obj, _ = _labels_at(scene, model.predict(encoding, text)[0])
+            obj, _ = _labels_at(scene, _top1(model, look, scene, encoding, text))
             ok &= obj == index
         hits += ok
         n += 1
