@@ -9,7 +9,8 @@
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
 too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
-decoder + decoding); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
+decoder + decoding); ``predict(encoding), full angle map`` = the same with the angle head run over the
+whole map, as predict did before it ran it at the peaks only (and as ``return_maps=True`` still does); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
 their rerank from crops (graspclip.models.second_look). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
 average is printed because other processes on a shared machine inflate the numbers.
 
@@ -98,7 +99,7 @@ def main() -> None:
         print(f"model {name}: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, "
               f"input {cfg.input_size} px, maps {cfg.map_size} px")
     print(f"image {w}x{h}; {args.repeats} repeats after {WARMUP} warm-up; median ms (p90 ms) per model")
-    print(f"{'':20s} " + " ".join(f"{name[-24:]:>24s}" for name in models) + f" {'target':>8s}")
+    print(f"{'':34s} " + " ".join(f"{name[-24:]:>24s}" for name in models) + f" {'target':>8s}")
     for row in next(iter(results.values())):
         cells = []
         for name in models:
@@ -107,7 +108,7 @@ def main() -> None:
             mark = "" if target is None else (" ok" if median <= target else " MISSED")
             cells.append(f"{f'{median:.1f} ({p90:.1f}){mark}':>24s}")
         target = TARGETS_MS.get(row)
-        print(f"{row:20s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
+        print(f"{row:34s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
 
 
 def model_rows(model, image, look=None) -> dict:
@@ -126,6 +127,14 @@ def model_rows(model, image, look=None) -> dict:
     q = torch.sigmoid(out["quality"][0, 0]).numpy()
     a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
     size = (model.config.input_size, model.config.input_size)
+    def full_angle_map():  # predict(encoding) as it was before the angle head ran at the peaks only
+        from graspclip.inference import decode_grasps
+
+        tuned = {"high_tuned": True} if model.high_stage is not None else {}
+        o = model.forward_features(encoding.visual, model.encode_text([INSTRUCTION]), **tuned)
+        decode_grasps(model.codec, encoding.transform, torch.sigmoid(o["quality"][0, 0]).numpy(), o["angle"][0].numpy(),
+                      torch.sigmoid(o["width"][0, 0]).numpy(), 1)
+
     second = {}
     if look is not None:
         k = look.config.top_k
@@ -136,12 +145,14 @@ def model_rows(model, image, look=None) -> dict:
     return {
         "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
         "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
+        "predict(encoding), full angle map": uncached(full_angle_map),
         **second,
         "  preprocess": lambda: model.preprocess(image),
         "  encode_image": lambda: model.encode_image(image),
         "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),
         "  fusion": lambda: model.fusion(visual, text),
-        "  decoder": lambda: model.decoder(v_fag),
+        "  decoder": lambda: model.decoder(v_fag, angle_map=False),
+        "  decoder, full angle map": lambda: model.decoder(v_fag),
         "  codec.decode": lambda: model.codec.decode(q, a, wm, size, 1),
     }
 

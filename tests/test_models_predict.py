@@ -123,7 +123,7 @@ def test_predict_returns_grasps_in_original_pixels(model, monkeypatch):
     truth = Grasp(380.0, 90.0, math.radians(35), 80.0, 30.0)
     tf = model.encode_image(image).transform
     fake = synthetic_outputs(model, [[tf.to_input(truth)]])
-    monkeypatch.setattr(model, "forward_features", lambda visual, text: fake)
+    monkeypatch.setattr(model, "forward_features", lambda visual, text, **_: fake)
     [best] = model.predict(image, "pick up the mug")
     map_px = model.config.input_size / model.config.map_size / tf.scale  # one map pixel, original pixels
     assert abs(best.x - truth.x) <= map_px and abs(best.y - truth.y) <= map_px
@@ -140,7 +140,7 @@ def test_grasps_never_land_on_the_padding(model, monkeypatch):
     fake = synthetic_outputs(model, [[tf.to_input(in_image)]])
     fake["quality"] = fake["quality"].clone()
     fake["quality"][:, :, :12, :] = 2 * LOGIT  # a stronger peak on the top band of padding
-    monkeypatch.setattr(model, "forward_features", lambda visual, text: fake)
+    monkeypatch.setattr(model, "forward_features", lambda visual, text, **_: fake)
     grasps = model.predict(image, "pick up the mug", top_k=3)
     assert all(0 <= g.y <= 100 and 0 <= g.x <= 400 for g in grasps)
     assert grasps[0].iou(in_image) > 0.5
@@ -161,6 +161,13 @@ def test_top_k_maps_encoding_and_batch_agree(model):
     # Batched convolutions round differently from single ones (~1e-7), hence approximate.
     assert same_grasps(batch[0], grasps) and same_grasps(batch[1], grasps)
     assert same_grasps(batch[2], model.predict(other, "a knife", top_k=3))
+
+
+def test_the_angle_head_at_the_peaks_gives_the_full_maps_grasps(model):
+    for seed, text in ((4, "pick up the mug"), (5, "use the knife to cut the apple"), (6, "hand me a spoon")):
+        image = photo(240, 320, seed=seed)
+        with_maps, _ = model.predict(image, text, top_k=5, return_maps=True)
+        assert model.predict(image, text, top_k=5) == with_maps
 
 
 def test_predict_path_gives_the_plain_maps(model):

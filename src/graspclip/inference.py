@@ -171,6 +171,22 @@ def crops_at(rgb: np.ndarray, points: np.ndarray, side: int, size: int) -> np.nd
                      for x, y in points]) if len(points) else np.zeros((0, size, size, 3), np.uint8)
 
 
+class AngleAtPeaks:
+    """A 1x1 angle head's (num_bins, h, w) logits, computed only where they are read
+    (``angle[:, r, c]``, as ``GraspMapCodec.decode`` reads them at its peaks) from the decoder's
+    (C, h, w) features and the head's (num_bins, C) weight and (num_bins,) bias."""
+
+    def __init__(self, features: np.ndarray, weight: np.ndarray, bias: np.ndarray):
+        self.features, self.weight, self.bias = features, weight, bias
+        self.shape = (weight.shape[0], *features.shape[1:])
+
+    def __getitem__(self, key) -> np.ndarray:
+        bins, r, c = key
+        if bins != slice(None) or not isinstance(r, (int, np.integer)) or not isinstance(c, (int, np.integer)):
+            raise TypeError("AngleAtPeaks is read one pixel at a time: angle[:, r, c]")
+        return self.weight @ self.features[:, r, c] + self.bias
+
+
 def sigmoid(x: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-x))
 

@@ -67,9 +67,9 @@ class DropoutGraspCLIP(GraspCLIP):
     """GraspCLIP plus dropout on its input features: a step that draws from the global torch RNG,
     so an exact-resume test fails if the RNG state is not restored."""
 
-    def forward_features(self, visual, text):
+    def forward_features(self, visual, text, **options):
         visual = VisualFeatures(visual.low, visual.mid, F.dropout(visual.high, 0.2, self.training))
-        return super().forward_features(visual, text)
+        return super().forward_features(visual, text, **options)
 
 
 def tiny_model(seed: int = 0, cls=DropoutGraspCLIP, **overrides) -> GraspCLIP:

@@ -71,13 +71,18 @@ class GraspDecoder(nn.Module):
         nn.init.constant_(self.quality.bias, _prior_bias(QUALITY_PRIOR))
         nn.init.constant_(self.angle.bias, _prior_bias(1.0 / num_bins))
 
-    def forward(self, v_fag: torch.Tensor, grasp_pixels: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    def forward(self, v_fag: torch.Tensor, grasp_pixels: torch.Tensor | None = None,
+                angle_map: bool = True) -> dict[str, torch.Tensor]:
         """``grasp_pixels`` (B, h, w) bool, in training: the angle head runs only there and returns
         ``angle_rows`` (N, num_bins) instead of the ``angle`` map. The loss reads no other pixel of
-        it, and the full map is num_bins channels at map resolution: the largest tensor of a step."""
+        it, and the full map is num_bins channels at map resolution: the largest tensor of a step.
+        ``angle_map=False`` (prediction without maps): no angle head at all, but ``v_pred`` (B, C, h, w)
+        for it to run at the few peaks decoding reads (``inference.AngleAtPeaks``)."""
         v_pred = self.body(v_fag)
         out = {"quality": self.quality(v_pred), "width": self.width(v_pred)}
-        if grasp_pixels is None:
+        if grasp_pixels is None and not angle_map:
+            out["v_pred"] = v_pred
+        elif grasp_pixels is None:
             out["angle"] = self.angle(v_pred)
         else:
             rows = v_pred.permute(0, 2, 3, 1)[grasp_pixels]

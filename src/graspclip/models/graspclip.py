@@ -24,7 +24,7 @@ from torch import nn
 
 from ..errors import GraspclipError
 from ..grasp import Grasp
-from ..inference import LetterboxTransform, decode_grasps, letterbox, to_rgb_uint8
+from ..inference import AngleAtPeaks, LetterboxTransform, decode_grasps, letterbox, to_rgb_uint8
 from .config import ModelConfig
 from .decoder import HEADS, TARGET_HEAD, GraspDecoder, circular_label_kernel, grasp_loss
 from .encoders import FrozenEncoder, create_encoder
@@ -193,16 +193,18 @@ class GraspCLIP(nn.Module):
         return VisualFeatures(low, mid, self.high_stage(mid, fast=fast))
 
     def forward_features(self, visual: VisualFeatures, text: TextFeatures,
-                         grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False) -> dict[str, torch.Tensor]:
+                         grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False,
+                         angle_map: bool = True) -> dict[str, torch.Tensor]:
         """Fusion + decoder on (possibly cached) encoder outputs -> logits maps. ``grasp_pixels``
         (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``).
-        ``high_tuned``: ``visual.high`` already went through the tuned stages (``predict`` on encodings)."""
+        ``high_tuned``: ``visual.high`` already went through the tuned stages (``predict`` on encodings).
+        ``angle_map=False``: ``v_pred`` instead of the angle map (``GraspDecoder.forward``)."""
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
         if self.high_stage is not None and not high_tuned:  # the tuned stages replace the frozen high level
             visual = self.tuned_features(visual.low, visual.mid)
         fused = self.fusion(visual, text)
-        out = self.decoder(fused["v_fag"], grasp_pixels)
+        out = self.decoder(fused["v_fag"], grasp_pixels, angle_map=angle_map)
         for head in (OBJECT_HEAD, CATEGORY_HEAD):  # training signals only: predict and export skip them
             if head in fused and self.training:
                 out[head] = fused[head]
@@ -294,10 +296,17 @@ class GraspCLIP(nn.Module):
         encodings = self._encode_images(images)
         visual = VisualFeatures.cat([e.visual.to(self.device) for e in encodings])
         tuned = {"high_tuned": True} if self.high_stage is not None else {}  # subclasses may keep the older signature
-        outputs = self.forward_features(visual, self.encode_text(instructions), **tuned)
+        # Without maps the angle head runs only at the peaks decoding reads: its full map is 120
+        # channels at map resolution, the largest tensor of a prediction.
+        outputs = self.forward_features(visual, self.encode_text(instructions), angle_map=return_maps, **tuned)
         quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
         width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
-        angle = outputs["angle"].cpu().numpy()  # logits (the codec smooths their probabilities at the peaks)
+        if "angle" in outputs:
+            angle = outputs["angle"].cpu().numpy()  # logits (the codec smooths their probabilities at the peaks)
+        else:
+            head = self.decoder.angle
+            weight, bias = head.weight.flatten(1).detach().cpu().numpy(), head.bias.detach().cpu().numpy()
+            angle = [AngleAtPeaks(v, weight, bias) for v in outputs["v_pred"].cpu().numpy()]
         target = torch.sigmoid(outputs[TARGET_HEAD][:, 0]).cpu().numpy() if TARGET_HEAD in outputs else None
         results = []
         for i, enc in enumerate(encodings):
