@@ -1,4 +1,4 @@
-"""graspclip.failures: each failure mode is read from the masks at the top-1 centre, in a fixed order."""
+"""graspclip.failures: each failure mode is read from the masks at what the top-1 grasp holds, in a fixed order."""
 
 from __future__ import annotations
 
@@ -61,3 +61,15 @@ def test_collected_shares_and_distances():
     d = f.to_dict()
     assert d["counts"]["wrong_object"] == 2 and d["centre_distance_px"][f"within_{NEAR_PX:g}px"] == pytest.approx(0.6667)
     assert nearest_centre_distance(Grasp(0, 0, 0, 1, 1), [Grasp(3, 4, 0, 1, 1), Grasp(30, 0, 0, 1, 1)]) == 5.0
+
+
+def test_a_grasp_across_a_ring_handle_holds_the_ring_not_the_table():
+    """Scissors' loops: the centre is in the hole, the fingers close on the rim."""
+    yy, xx = np.mgrid[:60, :60]
+    r = np.hypot(yy - 30, xx - 30)
+    instance = np.where((r >= 4) & (r <= 8), 0, -1).astype(np.int16)
+    part = np.where(instance == 0, HANDLE, -1).astype(np.int16)
+    meta = {"task": "cut", "kind": "object", "targets": [{"index": 1, "instance_id": "knife_00", "category": "knife"}]}
+    gts = [Grasp(50, 50, 0, 10, 4)]
+    assert classify(Grasp(30, 30, 0.3, 14, 4), gts, False, meta, instance, part, ONT) == "wrong_object"
+    assert classify(Grasp(30, 30, 0.3, 6, 4), gts, False, meta, instance, part, ONT) == "off_object"  # jaws in the hole

@@ -4,14 +4,17 @@ Every evaluated sample gets exactly one mode (:data:`MODES`), tested in this ord
 
 * ``success``           the grasp passes the metric
 * ``no_prediction``     the model gave no grasp
-* ``off_object``        its centre is on no object (the table)
-* ``wrong_object``      its centre is on an object that is not a target of the instruction
+* ``off_object``        it holds no object: its centre and everything between its jaws is table
+* ``wrong_object``      it holds an object that is not a target of the instruction
 * ``wrong_part``        on a target, on a part the task does not need
 * ``rectangle_angle``   on a needed part; some ground truth would pass with the predicted rectangle
                         turned to its angle (the angle is what fails)
 * ``rectangle_offset``  on a needed part; no ground truth overlaps enough even at its own angle
                         (centre, width or jaw offsets)
 * ``unknown``           the dataset has no masks (imported data), so the centre cannot be placed
+
+What a grasp holds is read at ``data.regions.grasped_pixel``: its centre, or where that is table
+(a grasp across a ring handle's hole), the nearest object pixel between its jaws.
 
 Beside the mode, the distance from the top-1 centre to the nearest ground-truth centre, in the
 image's own pixels (through the letterbox), separates near misses from far ones.
@@ -26,7 +29,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .data.regions import needed_parts
+from .data.regions import grasped_pixel, needed_parts
 from .grasp import Grasp
 from .metrics import IOU_THRESHOLD
 
@@ -44,9 +47,7 @@ def classify(pred: Grasp | None, gts: Sequence[Grasp], ok: bool, meta: dict, ins
         return "no_prediction"
     if instance is None or part is None:
         return "unknown"
-    h, w = instance.shape
-    r = min(max(int(math.floor(pred.y)), 0), h - 1)
-    c = min(max(int(math.floor(pred.x)), 0), w - 1)
+    r, c = grasped_pixel(pred, instance)
     obj = int(instance[r, c])
     if obj < 0:
         return "off_object"

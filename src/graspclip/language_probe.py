@@ -1,6 +1,6 @@
 """Does the language change the grasp? Probes on freshly generated (never trained on) scenes.
 
-Two probes, each scored by where the top-1 grasp lands in the scene's part segmentation:
+Two probes, each scored by what the top-1 grasp holds in the scene's part segmentation:
 
 * **part**: one object, two tasks that need different parts of it (knife: cut -> handle,
   handover -> blade). A case counts when *both* grasps land on the part their task needs.
@@ -41,9 +41,11 @@ class ProbeResult:
 
 
 def _labels_at(scene, grasp: Grasp) -> tuple[int, str | None]:
-    """(object index, part name) under the grasp centre; (-1, None) on the table."""
-    h, w = scene.instance_seg.shape
-    c, r = min(max(int(grasp.x), 0), w - 1), min(max(int(grasp.y), 0), h - 1)
+    """(object index, part name) the grasp holds (``data.regions.grasped_pixel``: its centre, or
+    where that is table, the nearest object pixel between its jaws); (-1, None) on the table."""
+    from .data.regions import grasped_pixel
+
+    r, c = grasped_pixel(grasp, scene.instance_seg)
     part = int(scene.part_seg[r, c])
     return int(scene.instance_seg[r, c]), (scene.part_names[part] if part >= 0 else None)
 

@@ -1,13 +1,39 @@
 """The pixels an instruction means: its target objects, and on them the parts its task needs.
 
 One home for the question "is this pixel on the right object / the right part?", asked by the
-auxiliary target-mask loss (training) and by the failure modes of an evaluation; and for "which
-category is this pixel?", asked by the auxiliary category loss.
+auxiliary target-mask loss (training) and by the failure modes of an evaluation; for "which
+category is this pixel?", asked by the auxiliary category loss; and for "which pixel does a grasp
+hold?" (``grasped_pixel``), asked by the failure modes and the language probes.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+JAW_LINE_SAMPLES = 33  # points read along the closing axis between the jaws (a 160-px opening: every 5 px)
+
+
+def grasped_pixel(grasp, instance: np.ndarray) -> tuple[int, int]:
+    """(row, col) of the pixel a grasp is judged by: its centre where that is on an object; else the
+    object pixel between its jaws (on the closing axis, within the opening) nearest the centre, since
+    that is what the fingers close on: a grasp across a ring handle (scissors' loops) has its centre
+    in the hole; else the centre (the grasp holds nothing)."""
+    h, w = instance.shape
+
+    def pixel(x: float, y: float) -> tuple[int, int]:
+        return min(max(int(math.floor(y)), 0), h - 1), min(max(int(math.floor(x)), 0), w - 1)
+
+    centre = pixel(grasp.x, grasp.y)
+    if instance[centre] >= 0:
+        return centre
+    ax, ay = grasp.axis
+    for t in sorted(np.linspace(-0.5, 0.5, JAW_LINE_SAMPLES) * grasp.width, key=abs):
+        rc = pixel(grasp.x + t * ax, grasp.y + t * ay)
+        if instance[rc] >= 0:
+            return rc
+    return centre
 
 
 def needed_parts(ontology, category: str, task: str | None) -> tuple[str, ...] | None:
