@@ -13,8 +13,9 @@ Every evaluated sample gets exactly one mode (:data:`MODES`), tested in this ord
                         (centre, width or jaw offsets)
 * ``unknown``           the dataset has no masks (imported data), so the centre cannot be placed
 
-What a grasp holds is read at ``data.regions.grasped_pixel``: its centre, or where that is table
-(a grasp across a ring handle's hole), the nearest object pixel between its jaws.
+What a grasp holds is read by ``data.regions.held_by``, as the simulated robot's perception check
+reads it: the object covering most of its centre region, or where that is table (a grasp across a
+ring handle's hole), of its whole opening.
 
 Beside the mode, the distance from the top-1 centre to the nearest ground-truth centre, in the
 image's own pixels (through the letterbox), separates near misses from far ones.
@@ -29,7 +30,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .data.regions import grasped_pixel, needed_parts
+from .data.regions import held_by, needed_parts
 from .grasp import Grasp
 from .metrics import IOU_THRESHOLD
 
@@ -47,16 +48,14 @@ def classify(pred: Grasp | None, gts: Sequence[Grasp], ok: bool, meta: dict, ins
         return "no_prediction"
     if instance is None or part is None:
         return "unknown"
-    r, c = grasped_pixel(pred, instance)
-    obj = int(instance[r, c])
-    if obj < 0:
+    obj, part_id = held_by(pred, instance, part)
+    if obj is None:
         return "off_object"
     targets = {int(t["index"]): t["category"] for t in meta.get("targets", [])}
     if obj not in targets:
         return "wrong_object"
     needed = needed_parts(ontology, targets[obj], meta.get("task"))
-    part_id = int(part[r, c])
-    if needed is not None and (part_id < 0 or ontology.parts[part_id] not in needed):
+    if needed is not None and (part_id is None or ontology.parts[part_id] not in needed):
         return "wrong_part"
     if any(replace(pred, theta=g.theta).iou(g) > IOU_THRESHOLD for g in gts):
         return "rectangle_angle"

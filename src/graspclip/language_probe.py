@@ -41,13 +41,12 @@ class ProbeResult:
 
 
 def _labels_at(scene, grasp: Grasp) -> tuple[int, str | None]:
-    """(object index, part name) the grasp holds (``data.regions.grasped_pixel``: its centre, or
-    where that is table, the nearest object pixel between its jaws); (-1, None) on the table."""
-    from .data.regions import grasped_pixel
+    """(object index, part name) the grasp holds (``data.regions.held_by``, as the simulated robot's
+    perception check reads it); (-1, None) on the table."""
+    from .data.regions import held_by
 
-    r, c = grasped_pixel(grasp, scene.instance_seg)
-    part = int(scene.part_seg[r, c])
-    return int(scene.instance_seg[r, c]), (scene.part_names[part] if part >= 0 else None)
+    obj, part = held_by(grasp, scene.instance_seg, scene.part_seg)
+    return (-1, None) if obj is None else (obj, scene.part_names[part] if part is not None else None)
 
 
 def _instances(category: str) -> list[str]:

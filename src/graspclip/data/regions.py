@@ -3,37 +3,62 @@
 One home for the question "is this pixel on the right object / the right part?", asked by the
 auxiliary target-mask loss (training) and by the failure modes of an evaluation; for "which
 category is this pixel?", asked by the auxiliary category loss; and for "which pixel does a grasp
-hold?" (``grasped_pixel``), asked by the failure modes and the language probes.
+hold?" (``held_by``), asked by the robot's perception check, the failure modes and the language probes.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-JAW_LINE_SAMPLES = 33  # points read along the closing axis between the jaws (a 160-px opening: every 5 px)
+FOOTPRINT_SAMPLES = 9  # per side of a footprint's sample grid
+MIN_FOOTPRINT_HALF_PX = 1.0  # tiny grasps still read their centre pixel and its neighbours
+# (share of the opening, share of the jaw size) of the regions read, in turn, until one shows an
+# object: the grasp's centre (what it holds), then the whole opening (a grasp across a ring handle,
+# scissors' finger loops, or on two arms with a gap between them, such as tongs, has table at its centre).
+HELD_REGIONS = ((1.0 / 3.0, 0.5), (1.0, 0.5))
+OFF_IMAGE = -2
 
 
-def grasped_pixel(grasp, instance: np.ndarray) -> tuple[int, int]:
-    """(row, col) of the pixel a grasp is judged by: its centre where that is on an object; else the
-    object pixel between its jaws (on the closing axis, within the opening) nearest the centre, since
-    that is what the fingers close on: a grasp across a ring handle (scissors' loops) has its centre
-    in the hole; else the centre (the grasp holds nothing)."""
-    h, w = instance.shape
+def footprint_samples(grasp, along: float, across: float, n: int = FOOTPRINT_SAMPLES) -> np.ndarray:
+    """(n*n, 2) pixel sample points of the grasp's central rectangle: ``along`` of the opening
+    by ``across`` of the jaw size."""
+    half_a = max(grasp.width * along / 2, MIN_FOOTPRINT_HALF_PX)
+    half_c = max(grasp.height * across / 2, MIN_FOOTPRINT_HALF_PX)
+    s = (np.arange(n) + 0.5) / n * 2 - 1
+    sa, sc = (m.ravel() for m in np.meshgrid(s, s, indexing="ij"))
+    axis = grasp.axis
+    normal = np.array([-axis[1], axis[0]])
+    return (np.array([grasp.x, grasp.y]) + (sa * half_a)[:, None] * axis + (sc * half_c)[:, None] * normal)
 
-    def pixel(x: float, y: float) -> tuple[int, int]:
-        return min(max(int(math.floor(y)), 0), h - 1), min(max(int(math.floor(x)), 0), w - 1)
 
-    centre = pixel(grasp.x, grasp.y)
-    if instance[centre] >= 0:
-        return centre
-    ax, ay = grasp.axis
-    for t in sorted(np.linspace(-0.5, 0.5, JAW_LINE_SAMPLES) * grasp.width, key=abs):
-        rc = pixel(grasp.x + t * ax, grasp.y + t * ay)
-        if instance[rc] >= 0:
-            return rc
-    return centre
+def sample_image(image: np.ndarray, pts: np.ndarray, fill=np.nan) -> np.ndarray:
+    """Values of ``image`` at the pixels containing ``pts`` (..., 2); ``fill`` off the image."""
+    h, w = image.shape[:2]
+    cols, rows = np.floor(pts[..., 0]).astype(int), np.floor(pts[..., 1]).astype(int)
+    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
+    out = np.full(pts.shape[:-1], fill, dtype=np.result_type(image.dtype, np.asarray(fill).dtype))
+    out[inside] = image[rows[inside], cols[inside]]
+    return out
+
+
+def held_by(grasp, instance: np.ndarray, part: np.ndarray) -> tuple[int | None, int | None]:
+    """(object index, part id) a grasp holds: of the first of :data:`HELD_REGIONS` that shows an
+    object, the object covering most of its object pixels and that object's most covered part there
+    (table pixels left out: an opening is wider than what it holds); (None, None) on the table, and
+    part None where the object's pixels there have no part."""
+    for along, across in HELD_REGIONS:
+        pts = footprint_samples(grasp, along, across)
+        objects = sample_image(instance, pts, OFF_IMAGE).astype(int)
+        on_object = objects >= 0
+        if on_object.any():
+            break
+    else:
+        return None, None
+    ids, counts = np.unique(objects[on_object], return_counts=True)
+    obj = int(ids[np.argmax(counts)])
+    parts = sample_image(part, pts, -1).astype(int)[on_object & (objects == obj)]
+    parts = parts[parts >= 0]
+    return obj, (int(np.bincount(parts).argmax()) if parts.size else None)
 
 
 def needed_parts(ontology, category: str, task: str | None) -> tuple[str, ...] | None:

@@ -13,9 +13,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..data.regions import sample_image
 from .approach import FINGER_LIMIT, PALM_LIMIT
 from .planner import PlanResult
-from .transforms import project_to_image, sample_image
+from .transforms import project_to_image
 
 STAGES = ("perc", "plan", "act")
 NO_GRASP = "no grasp predicted"

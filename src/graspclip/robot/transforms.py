@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..data.regions import footprint_samples, sample_image
 from ..errors import GraspclipError
 from ..grasp import Grasp, normalize_angle
 from ..rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
@@ -36,8 +37,6 @@ PREGRASP_OFFSET_M = 0.10  # the pre-grasp pose backs off this far along the appr
 # opening (where the grasped part is) by half the jaw size, sampled on a regular grid.
 DEPTH_FOOTPRINT_ALONG = 1.0 / 3.0
 DEPTH_FOOTPRINT_ACROSS = 0.5
-DEPTH_SAMPLES = 9  # per side of the footprint's sample grid
-MIN_FOOTPRINT_HALF_PX = 1.0  # tiny grasps still read their centre pixel and its neighbours
 STROKE_WARN_TOLERANCE_M = 0.002  # openings this little over the stroke (pixel rounding) are clipped quietly
 MIN_RAY_PLANE_COSINE = 1e-3  # a viewing ray this close to parallel to the grasp plane never meets it
 
@@ -164,28 +163,6 @@ def _check_inside(grasp: Grasp, calib: Calibration) -> None:
     if not (0 <= grasp.x < calib.width and 0 <= grasp.y < calib.height):
         raise TransformError(f"grasp centre ({grasp.x:.1f}, {grasp.y:.1f}) px is outside the "
                              f"{calib.width} x {calib.height} image")
-
-
-def footprint_samples(grasp: Grasp, along: float, across: float, n: int = DEPTH_SAMPLES) -> np.ndarray:
-    """(n*n, 2) pixel sample points of the grasp's central rectangle: ``along`` of the opening
-    by ``across`` of the jaw size."""
-    half_a = max(grasp.width * along / 2, MIN_FOOTPRINT_HALF_PX)
-    half_c = max(grasp.height * across / 2, MIN_FOOTPRINT_HALF_PX)
-    s = (np.arange(n) + 0.5) / n * 2 - 1
-    sa, sc = (m.ravel() for m in np.meshgrid(s, s, indexing="ij"))
-    axis = grasp.axis
-    normal = np.array([-axis[1], axis[0]])
-    return (np.array([grasp.x, grasp.y]) + (sa * half_a)[:, None] * axis + (sc * half_c)[:, None] * normal)
-
-
-def sample_image(image: np.ndarray, pts: np.ndarray, fill=np.nan) -> np.ndarray:
-    """Values of ``image`` at the pixels containing ``pts`` (..., 2); ``fill`` off the image."""
-    h, w = image.shape[:2]
-    cols, rows = np.floor(pts[..., 0]).astype(int), np.floor(pts[..., 1]).astype(int)
-    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
-    out = np.full(pts.shape[:-1], fill, dtype=np.result_type(image.dtype, np.asarray(fill).dtype))
-    out[inside] = image[rows[inside], cols[inside]]
-    return out
 
 
 def robust_depth(depth_m: np.ndarray, grasp: Grasp, calib: Calibration) -> float:
