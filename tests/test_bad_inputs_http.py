@@ -184,7 +184,7 @@ def test_a_client_that_leaves_mid_body_leaves_no_traceback(server, log):
 
 
 def test_a_bug_is_one_json_500_and_one_traceback(server, log, monkeypatch):
-    def boom(model, req):
+    def boom(model, req, look=None):
         raise RuntimeError("kaboom")
 
     monkeypatch.setattr(inference, "run", boom)
