@@ -274,7 +274,7 @@ def test_without_the_robot_module_poses_are_501(base, monkeypatch):
 
 
 def test_an_unexpected_failure_is_a_500_and_the_server_lives_on(base, monkeypatch):
-    def boom(model, req):
+    def boom(model, req, look=None):
         raise RuntimeError("kaboom")
 
     monkeypatch.setattr(inference, "run", boom)
