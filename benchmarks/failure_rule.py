@@ -3,7 +3,7 @@
 region, or where that is table of its whole opening, as the simulated robot reads it), on the same
 samples and predictions.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/failure_rule.py --data data/val8 --side train --limit 1000
+    MUJOCO_GL=egl .venv/bin/python benchmarks/failure_rule.py --data data/val8 --side train --limit 1000 [--second-look]
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ def main() -> None:
     p.add_argument("--side", default="train")
     p.add_argument("--limit", type=int, default=1000)
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--second-look", action="store_true", help="the model with its second look")
     a = p.parse_args()
 
     import torch
@@ -39,6 +40,12 @@ def main() -> None:
 
     torch.set_num_threads(a.threads)
     model = GraspCLIP.from_pretrained(a.model)
+    if a.second_look:
+        from graspclip.evaluate import WithSecondLook
+        from graspclip.models.graspclip import shipped_model_dir
+        from graspclip.models.second_look import SecondLook
+
+        model = WithSecondLook(model, SecondLook.from_pretrained(a.model or shipped_model_dir()))
     shares = {"held_by": evaluate(model, a.data, side=a.side, max_samples=a.limit).failures}
     failures.held_by = held_at_centre  # the old rule, on the same (deterministic) predictions
     shares["centre pixel"] = evaluate(model, a.data, side=a.side, max_samples=a.limit).failures
