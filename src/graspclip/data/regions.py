@@ -2,8 +2,8 @@
 
 One home for the question "is this pixel on the right object / the right part?", asked by the
 auxiliary target-mask loss (training) and by the failure modes of an evaluation; for "which
-category is this pixel?", asked by the auxiliary category loss; and for "which pixel does a grasp
-hold?" (``held_by``), asked by the robot's perception check, the failure modes and the language probes.
+category is this pixel?", asked by the auxiliary category loss; and for "what does a grasp hold?"
+(``held_by``), asked by the robot's perception check, the failure modes and the language probes.
 """
 
 from __future__ import annotations
