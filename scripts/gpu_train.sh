@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # One prepared GPU job (the device tool lends a GPU for ~10 minutes now and then; never depend on it):
 # generate the data on all cores, train the shipped recipe from the shipped model, validate on another
-# seed, evaluate on a fresh seed, and leave the model, its logs and the numbers in one folder.
+# seed, fit the new model's second look, evaluate on a fresh seed with and without it, and leave the
+# model, its logs and the numbers in one folder.
 #
 #   OUT=/tmp/out bash scripts/gpu_train.sh                       # on the device machine ($OUT comes back)
-#   OUT=/tmp/out SCENES=8 VAL_SCENES=4 STEPS=4 bash scripts/gpu_train.sh   # a toy run, to test it on CPU
+#   OUT=/tmp/out SCENES=8 VAL_SCENES=4 STEPS=4 LIST_LIMIT=20 bash scripts/gpu_train.sh   # a toy run, to test it on CPU
 #
 # Budget (about 10 minutes in all): TIME_LIMIT seconds for training; the run checkpoints every 250
 # steps and stops cleanly on SIGTERM, so `timeout` leaves a resumable run and a final model.
@@ -19,6 +20,8 @@ STEPS=${STEPS:-20000}
 BATCH=${BATCH:-32}
 LR=${LR:-6e-4}  # the CPU recipe's 3e-4 at batch 8, scaled by sqrt(32 / 8)
 TIME_LIMIT=${TIME_LIMIT:-330}
+RERANK_SCENES=${RERANK_SCENES:-600}  # the second look's lists (seed 8), as scripts/train_shipped_model.sh step 11
+LIST_LIMIT=${LIST_LIMIT:-4000}
 WORKERS=${WORKERS:-$(nproc)}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 mkdir -p "$OUT"
@@ -29,6 +32,7 @@ t0=$(date +%s)
 $G data generate --out data/main --scenes "$SCENES" --seed 0 --workers "$WORKERS" --no-progress
 $G data generate --out data/val --scenes "$VAL_SCENES" --seed 1 --workers "$WORKERS" --no-progress
 $G data generate --out data/fresh --scenes "$VAL_SCENES" --seed 2026 --workers "$WORKERS" --no-progress
+$G data generate --out data/rerank --scenes "$RERANK_SCENES" --seed 8 --workers "$WORKERS" --no-progress
 echo "data: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
 
 # The shipped recipe (docs/training.md), at the GPU's batch size and lr scaled with it.
@@ -44,9 +48,17 @@ if [ ! -d "$OUT/run/final" ]; then
 fi
 echo "train: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
 
+# The new model's second look (the shipped recipe's step 11), beside its own files.
+t0=$(date +%s)
+$G second-look --model "$OUT/run/final" --objects-data data/main --lists-data data/rerank --top-k 3 \
+  --list-limit "$LIST_LIMIT" >"$OUT/second_look.log" 2>&1
+echo "second look: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
+
 # Read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model "$OUT/run/final" --data data/fresh --split scene --limit 1000 --json >"$OUT/eval_fresh.json"
 $G eval --model "$OUT/run/final" --data data/fresh --split scene --limit 1000 --templates heldout --json \
   >"$OUT/eval_fresh_heldout.json"
+$G eval --model "$OUT/run/final" --data data/fresh --split scene --limit 1000 --second-look --json \
+  >"$OUT/eval_fresh_look.json"
 cp data/main/manifest.json "$OUT/manifest_main.json"
 echo "done: $OUT"
