@@ -24,7 +24,7 @@ def main() -> None:
 
     from graspclip.language_probe import object_probe, part_probe
     from graspclip.metrics import success_rate
-    from graspclip.models.graspclip import GraspCLIP, shipped_model_dir
+    from graspclip.models.graspclip import GraspCLIP
     from graspclip.models.second_look import SecondLook
     from graspclip.scenes import SceneConfig, SceneGenerator
 
@@ -35,7 +35,7 @@ def main() -> None:
           f"model: {args.model or 'shipped'}; fresh scenes, seed {args.seed}")
     looks = {"": None}
     if args.second_look:
-        looks[" with the second look"] = SecondLook.from_pretrained(args.model or shipped_model_dir())
+        looks[" with the second look"] = SecondLook.from_pretrained(args.model)
     for probe in (part_probe, object_probe):
         for label, look in looks.items():
             r = probe(model, gen, args.cases, seed=args.seed, look=look)

@@ -42,10 +42,9 @@ def main() -> None:
     model = GraspCLIP.from_pretrained(a.model)
     if a.second_look:
         from graspclip.evaluate import WithSecondLook
-        from graspclip.models.graspclip import shipped_model_dir
         from graspclip.models.second_look import SecondLook
 
-        model = WithSecondLook(model, SecondLook.from_pretrained(a.model or shipped_model_dir()))
+        model = WithSecondLook(model, SecondLook.from_pretrained(a.model))
     shares = {"held_by": evaluate(model, a.data, side=a.side, max_samples=a.limit).failures}
     failures.held_by = held_at_centre  # the old rule, on the same (deterministic) predictions
     shares["centre pixel"] = evaluate(model, a.data, side=a.side, max_samples=a.limit).failures

@@ -29,14 +29,12 @@ MIN_OBJECT_RATE = 0.5
 
 @pytest.fixture(scope="module")
 def probes():
-    from graspclip.scenes import SceneConfig, SceneGenerator
-
-    from graspclip.models.graspclip import shipped_model_dir
     from graspclip.models.second_look import SecondLook
+    from graspclip.scenes import SceneConfig, SceneGenerator
 
     torch.set_num_threads(1)
     model = GraspCLIP.from_pretrained()
-    look = SecondLook.from_pretrained(shipped_model_dir())
+    look = SecondLook.from_pretrained()
     gen = SceneGenerator(SceneConfig(image_size=320))
     try:
         yield {"part": part_probe(model, gen, CASES, seed=SEED), "object": object_probe(model, gen, CASES, seed=SEED),

@@ -196,7 +196,7 @@ class WithSecondLook(nn.Module):
         self.config = model.config
 
     def predict_samples(self, batch: dict, top_k: int, features=None) -> list[list[Grasp]]:
-        k = max(top_k, self.look.config.top_k)
+        k = self.look.candidates(top_k)
         letterboxes = batch.get("letterbox")
         preds = predict_grasps(self.model, batch["image"], batch["instruction"], k, features, letterboxes)
         out = []

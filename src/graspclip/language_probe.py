@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .grasp import Grasp
+from .reranking import predict_with
 
 PROBE_SEED_OFFSET = 1_000_000  # scene seeds far from any dataset's (data generate uses 0..N)
 PART_PROBES = (  # (category, task, instruction) pairs whose required parts differ
@@ -55,12 +56,6 @@ def _instances(category: str) -> list[str]:
     return [inst.instance_id for inst in instances_of(category)]
 
 
-def _top1(model, look, scene, encoding, text: str) -> Grasp:
-    if look is None:
-        return model.predict(encoding, text)[0]
-    return look.predict(model, scene.rgb, text, encoding=encoding)[0]
-
-
 def part_probe(model, generator, cases: int, seed: int = 0, look=None) -> ProbeResult:
     from .ontology import load_ontology
 
@@ -76,7 +71,7 @@ def part_probe(model, generator, cases: int, seed: int = 0, look=None) -> ProbeR
         encoding = model.encode_image(scene.rgb)
         ok = True
         for task, text in tasks:
-            obj, part = _labels_at(scene, _top1(model, look, scene, encoding, text))
+            obj, part = _labels_at(scene, predict_with(model, look, scene.rgb, text, encoding=encoding)[0])
             ok &= obj == 0 and part in ont.affordance(category, task)
         hits += ok
         n += 1
@@ -98,7 +93,7 @@ def object_probe(model, generator, cases: int, seed: int = 0, look=None) -> Prob
         for index, category in enumerate(pair):
             task = ont.tasks_for(category)[0]
             _, text = ont.sample_instruction(rng, task, category=category)
-            obj, _ = _labels_at(scene, _top1(model, look, scene, encoding, text))
+            obj, _ = _labels_at(scene, predict_with(model, look, scene.rgb, text, encoding=encoding)[0])
             ok &= obj == index
         hits += ok
         n += 1

@@ -2,7 +2,8 @@
 
 ``graspclip.models.second_look.SecondLook`` (PyTorch) and ``graspclip.onnx.runtime.OnnxSecondLook``
 (ONNX Runtime) each score the model's top candidates with their own network (``candidate_scores``);
-both rerank and predict through :class:`Reranker`, so the same scores give the same order.
+both rerank and predict through :class:`Reranker`, so the same scores give the same order; callers with
+an optional look predict through :func:`predict_with`.
 """
 
 from __future__ import annotations
@@ -37,6 +38,10 @@ class Reranker:
         """(K,) scores of ``head``'s grasps, from ``side``-pixel crops of ``rgb`` around their centres."""
         raise NotImplementedError
 
+    def candidates(self, top_k: int) -> int:
+        """How many of the model's grasps to rerank so that ``top_k`` come back."""
+        return max(top_k, self.config.top_k)
+
     def rerank(self, model, rgb, instruction: str, grasps: Sequence[Grasp], scale: float = 1.0) -> list[Grasp]:
         """``grasps`` (the model's, best first, in pixels of ``rgb``) with the first ``top_k`` reordered.
         ``scale``: pixels of ``rgb`` per original image pixel (a letterboxed input's), for the crop's side."""
@@ -51,7 +56,16 @@ class Reranker:
         """``model.predict`` with this look: the model's top ``max(top_k, config.top_k)``, reranked, the
         first ``top_k`` kept. ``encoding``: ``model.encode_image(image)`` if the caller has it already."""
         encoding = model.encode_image(image) if encoding is None else encoding
-        out = model.predict(encoding, instruction, top_k=max(top_k, self.config.top_k), return_maps=return_maps)
+        out = model.predict(encoding, instruction, top_k=self.candidates(top_k), return_maps=return_maps)
         grasps, maps = out if return_maps else (out, None)
         grasps = self.rerank(model, image, instruction, grasps)[:top_k]
         return (grasps, maps) if return_maps else grasps
+
+
+def predict_with(model, look: Reranker | None, image, instruction: str, top_k: int = 1, encoding=None,
+                 return_maps: bool = False):
+    """``model.predict``, reranked by ``look`` where there is one (``encoding``: the image's, if at hand)."""
+    if look is not None:
+        return look.predict(model, image, instruction, top_k, encoding=encoding, return_maps=return_maps)
+    maps = {"return_maps": True} if return_maps else {}  # a model may take predict(image, instruction, top_k) only
+    return model.predict(image if encoding is None else encoding, instruction, top_k=top_k, **maps)

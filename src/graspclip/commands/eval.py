@@ -69,10 +69,9 @@ def run(args: argparse.Namespace) -> int:
     features = FeatureCache(model, args.cache) if args.use_cache else None
     if args.second_look:
         from ..evaluate import WithSecondLook
-        from ..models.graspclip import shipped_model_dir
         from ..models.second_look import SecondLook
 
-        model = WithSecondLook(model, SecondLook.from_pretrained(args.model or shipped_model_dir()))
+        model = WithSecondLook(model, SecondLook.from_pretrained(args.model))
     report = evaluate(model, args.data, args.split, side=args.side, templates=args.templates, top_k=args.top_k,
                       seed=args.seed, batch_size=args.batch_size, max_samples=args.limit, features=features,
                       progress=not args.json, pixel_iou=args.pixel_iou)

@@ -28,10 +28,9 @@ def run(args) -> int:
     check_saved_model(args.model)  # a bad model directory is named before the slow load
     look = None
     if args.second_look:
-        from ..models.graspclip import shipped_model_dir
         from ..models.second_look import SecondLook
 
-        look = SecondLook.from_pretrained(args.model or shipped_model_dir())
+        look = SecondLook.from_pretrained(args.model)
     out = export_onnx(GraspCLIP.from_pretrained(args.model), args.out, look=look)
     files = "visual.onnx, text.onnx, fusion.onnx" + (", second_look.onnx" if look is not None else "")
     print(f"wrote {out} ({files}, tokenizer.json, graspclip_onnx.json); checked against PyTorch")

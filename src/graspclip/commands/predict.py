@@ -40,6 +40,7 @@ def run(args) -> int:
     from ..errors import GraspclipError
     from ..images import MIN_IMAGE_SIDE, load_image
     from ..inference import grasps_json, is_blank, to_rgb_uint8
+    from ..reranking import predict_with
     from . import check_output_file
 
     # Everything the command line names is checked before the model loads (seconds).
@@ -68,15 +69,11 @@ def run(args) -> int:
         check_saved_model(args.model)
         model = GraspCLIP.from_pretrained(args.model)
         if args.second_look:
-            from ..models.graspclip import shipped_model_dir
             from ..models.second_look import SecondLook
 
-            look = SecondLook.from_pretrained(args.model or shipped_model_dir())
+            look = SecondLook.from_pretrained(args.model)
     encoding = model.encode_image(image)
-    if look is not None:
-        grasps, maps = look.predict(model, image, args.instruction, args.top_k, encoding=encoding, return_maps=True)
-    else:
-        grasps, maps = model.predict(encoding, args.instruction, top_k=args.top_k, return_maps=True)
+    grasps, maps = predict_with(model, look, image, args.instruction, args.top_k, encoding=encoding, return_maps=True)
     if len(grasps) < args.top_k:  # the map has fewer distinct peaks than asked for
         print(f"graspclip: note: found {len(grasps)} grasp(s) (distinct peaks of the quality map), fewer than "
               f"--top-k {args.top_k}", file=sys.stderr)

@@ -45,14 +45,18 @@ def run(args) -> int:
     except ImportError:
         raise GraspclipError("`graspclip serve` needs FastAPI and uvicorn: pip install 'graspclip[serve]'") from None
     from ..serve.app import create_app
-    from ..serve.inference import configure_threads, load_look, load_models
+    from ..serve.inference import configure_threads, load_models
     from ..serve.limits import ServeLimits
     from ..serve.server import http_protocol
 
     from ..models.serialization import check_saved_model
 
     check_saved_model(args.model)  # a bad model directory is named before the slow load
-    look = load_look(args.model) if args.second_look else None  # small, and a missing one is named here
+    look = None
+    if args.second_look:  # small, and a missing one is named before the slow load
+        from ..models.second_look import SecondLook
+
+        look = SecondLook.from_pretrained(args.model)
     threads = configure_threads(args.workers)
     models = load_models(args.model, args.workers)
     app = create_app(models, ServeLimits(timeout_s=args.timeout, queue_size=args.queue), threads_per_worker=threads,

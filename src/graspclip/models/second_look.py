@@ -1,6 +1,6 @@
 """A second, zoomed look at the top-K grasp centres: which object is under each, and is it the one asked for?
 
-    look = SecondLook.from_pretrained(model_dir)             # model_dir/second_look.{json,safetensors}
+    look = SecondLook.from_pretrained(model_dir)             # model_dir/second_look.{json,safetensors}; None: shipped
     grasps = look.rerank(model, rgb, instruction, grasps)    # the model's top-K, reordered
     grasps = look.predict(model, rgb, instruction, top_k=1)  # model.predict with the look
 
@@ -122,13 +122,15 @@ class SecondLook(nn.Module, Reranker):
         return (Path(directory) / CONFIG_NAME).is_file()
 
     @classmethod
-    def from_pretrained(cls, directory) -> "SecondLook":
+    def from_pretrained(cls, directory=None) -> "SecondLook":
+        """The second look saved in ``directory`` (beside a model's files); None: the shipped model's."""
         from safetensors import SafetensorError
         from safetensors.torch import load_file
 
+        from .graspclip import shipped_model_dir
         from .serialization import weights_error
 
-        directory = Path(directory)
+        directory = Path(directory) if directory is not None else shipped_model_dir()
         path = directory / CONFIG_NAME
         try:
             config = SecondLookConfig(**json.loads(path.read_text(encoding="utf-8")))

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import GraspclipError
 from ..grasp import Grasp
+from ..reranking import predict_with
 
 
 @dataclass(frozen=True)
@@ -72,9 +73,7 @@ class ModelPredictor:
         self.look = look
 
     def __call__(self, obs: Observation) -> list[Grasp]:
-        if self.look is None:
-            return list(self.model.predict(obs.rgb, obs.instruction, top_k=obs.top_k))
-        return self.look.predict(self.model, obs.rgb, obs.instruction, top_k=obs.top_k)
+        return list(predict_with(self.model, self.look, obs.rgb, obs.instruction, top_k=obs.top_k))
 
 
 def load_predictor(spec: str, seed: int = 0, second_look: bool = False) -> Callable[[Observation], list[Grasp]]:
@@ -84,7 +83,7 @@ def load_predictor(spec: str, seed: int = 0, second_look: bool = False) -> Calla
         if second_look:
             raise GraspclipError("--second-look needs a model (--model shipped or a directory), not the oracle")
         return OraclePredictor(seed)
-    from ..models.graspclip import GraspCLIP, shipped_model_dir
+    from ..models.graspclip import GraspCLIP
 
     try:
         model = GraspCLIP.from_pretrained(None if spec == "shipped" else spec)
@@ -94,5 +93,5 @@ def load_predictor(spec: str, seed: int = 0, second_look: bool = False) -> Calla
     if second_look:
         from ..models.second_look import SecondLook
 
-        look = SecondLook.from_pretrained(shipped_model_dir() if spec == "shipped" else spec)
+        look = SecondLook.from_pretrained(None if spec == "shipped" else spec)
     return ModelPredictor(model, name=f"{spec}+look" if second_look else spec, look=look)

@@ -101,7 +101,7 @@ async def parse_body(request, limits: ServeLimits):
 def create_app(models: Sequence[Any], limits: ServeLimits | None = None, threads_per_worker: int = 1,
                look: Any = None):
     """The ASGI app serving ``models`` (one per worker, see ``inference.load_models``); ``look``: the
-    models' second look (``inference.load_look``), which then reranks every answer."""
+    models' second look (``SecondLook``), which then reranks every answer."""
     try:
         from fastapi import FastAPI, Request
         from fastapi.exceptions import RequestValidationError

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..inference import grasps_json
+from ..reranking import predict_with
 from .inputs import GraspRequest
 from .poses import gripper_poses
 
@@ -59,23 +60,13 @@ def heatmap_png(quality: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def load_look(model_dir: str | os.PathLike | None) -> Any:
-    """The second look saved beside the model (``graspclip.models.second_look``); one for every worker,
-    since it keeps no state between calls (the caches it uses are each worker's model's)."""
-    from ..models.graspclip import shipped_model_dir
-    from ..models.second_look import SecondLook
-
-    return SecondLook.from_pretrained(model_dir or shipped_model_dir())
-
-
 def run(model: Any, req: GraspRequest, look: Any = None) -> dict:
-    """One request on one worker's model (and the second look, if the service has one) -> the response body."""
+    """One request on one worker's model (and the service's second look, if it has one: one for every
+    worker, since it keeps no state between calls; the caches it uses are each worker's model's) ->
+    the response body."""
     encoding = model.encode_image(req.image)
-    if look is not None:
-        grasps, maps = look.predict(model, req.image, req.instruction, req.top_k, encoding=encoding,
-                                    return_maps=True)
-    else:
-        grasps, maps = model.predict(encoding, req.instruction, top_k=req.top_k, return_maps=True)
+    grasps, maps = predict_with(model, look, req.image, req.instruction, req.top_k, encoding=encoding,
+                                return_maps=True)
     body = grasps_json(grasps)
     body["image_size"] = list(req.image_size)
     if req.heatmap:
