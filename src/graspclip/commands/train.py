@@ -41,7 +41,7 @@ def build_config(args: argparse.Namespace):
     if args.config:
         base = TrainConfig.load(args.config).to_dict()
     elif "out" in flags and (Path(flags["out"]) / CONFIG_FILE).is_file():
-        base = TrainConfig.load(Path(flags["out"]) / CONFIG_FILE).to_dict()
+        base = TrainConfig.load_run(Path(flags["out"]) / CONFIG_FILE).to_dict()
     return TrainConfig.from_dict({**base, **flags}, source="training options")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
 from torch import nn
 from torch.utils.data import Dataset
 
@@ -21,6 +22,37 @@ def trainable_parameters(model: nn.Module) -> list[nn.Parameter]:
     if hasattr(model, "trainable_parameters"):
         return list(model.trainable_parameters())
     return [p for p in model.parameters() if p.requires_grad]
+
+
+def reinitialise(model: nn.Module, names: tuple[str, ...]) -> None:
+    """Fresh weights (from the current RNG) for each named submodule: every layer's own
+    ``reset_parameters``, children before their parents, so a parent's own rule (FAG's gates at 0,
+    a zero-initialised gate) has the last word."""
+    trained = {id(p) for p in trainable_parameters(model)}
+    for name in names:
+        try:
+            module = model.get_submodule(name)
+        except AttributeError:
+            raise GraspclipError(f"--reinit {name}: the model has no such module (e.g. fusion.fine.grounding; "
+                                 "see `print(model)`)") from None
+        params = list(module.parameters())
+        if not params or any(id(p) not in trained for p in params):
+            raise GraspclipError(f"--reinit {name}: not a module this model trains (the encoders are frozen)")
+        for sub in reversed(list(module.modules())):
+            if hasattr(sub, "reset_parameters"):
+                sub.reset_parameters()
+
+
+def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
+    """Adam or AdamW (``cfg.optimizer``) over the trainable parameters; with ``reinit_lr_scale`` the
+    --reinit modules' parameters form a second group whose ``lr_scale`` the schedule multiplies in."""
+    params = trainable_parameters(model)
+    fresh = {id(p) for name in (cfg.reinit or ()) for p in model.get_submodule(name).parameters()}
+    groups = [{"params": [p for p in params if id(p) not in fresh], "lr_scale": 1.0}]
+    if fresh:
+        groups.append({"params": [p for p in params if id(p) in fresh], "lr_scale": cfg.reinit_lr_scale})
+    kind = torch.optim.AdamW if cfg.optimizer == "adamw" else torch.optim.Adam
+    return kind(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
 
 
 def build_model(cfg: TrainConfig) -> nn.Module:
@@ -42,6 +74,8 @@ def build_model(cfg: TrainConfig) -> nn.Module:
                                  "leave these options out to fine-tune it as it is")
         if cfg.model_options:
             model.set_training_options(**cfg.model_options)
+        if cfg.reinit:
+            reinitialise(model, cfg.reinit)
         return model
     preset = asked.pop("preset", DEFAULT_PRESET)
     options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's

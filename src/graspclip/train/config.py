@@ -47,6 +47,14 @@ DEFAULT_CHECKPOINT_EVERY = 200
 Device = Literal["auto", "cpu", "cuda"]
 DEVICES: tuple[str, ...] = typing.get_args(Device)
 ValidationSide = Literal["test", "train"]  # of --val-data's split (another seed: both unseen)
+Optimizer = Literal["adamw", "adam"]
+# adam: torch's Adam, its weight decay an L2 term added to the gradient; Adam's per-parameter scaling turns
+# that term, in a parameter with no other gradient, into a pull of ~lr per step towards 0, which switched
+# every trained model's FAG off (gates at 0, branches decayed to 0: docs/training.md, Study 22).
+# adamw: decoupled decay (w *= 1 - lr * weight_decay per step), which leaves a gated-off branch alive.
+DEFAULT_OPTIMIZER = "adamw"
+# What a run's config.json written before a field existed trained with (TrainConfig.load_run).
+LEGACY_RUN_VALUES = {"optimizer": "adam"}
 LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup_steps, then cosine decay to 0
 # ModelConfig fields a run may set through model_options, also on an --init model (they change
 # the loss, add an auxiliary head or a trainable copy of encoder stages (tune_high, tune_mid), or the input size
@@ -98,6 +106,9 @@ class TrainConfig:
                                              "angle_label_sigma=2, target_weight=1 or input_size=320 "
                                              "(repeatable; docs/training.md)")
     init: str | None = _model(None, metavar="MODEL", help="fine-tune a saved model directory")
+    reinit: tuple[str, ...] | None = _model(None, metavar="MODULE",
+                                            help="submodules of the --init model to train afresh (new weights "
+                                                 "under --seed), e.g. fusion.fine.grounding")
     mix_data: str | None = _data(None, metavar="DIR",
                                  help="a second (generated) dataset whose training samples are mixed into every epoch")
     mix_split: str = _data(DEFAULT_MIX_SPLIT, metavar="NAME", help="the --mix-data split whose train side is mixed in")
@@ -111,7 +122,12 @@ class TrainConfig:
     warmup_steps: int = _optim(0, range=_NATURAL, help="linear warm-up")
     schedule_steps: int | None = _optim(None, help="length of the cosine decay in steps (fixed when the run starts, "
                                                    "so --steps may grow)")
-    weight_decay: float = _optim(DEFAULT_WEIGHT_DECAY, range=_NATURAL, help="Adam weight decay")
+    weight_decay: float = _optim(DEFAULT_WEIGHT_DECAY, range=_NATURAL, help="weight decay (see --optimizer)")
+    optimizer: Optimizer = _optim(DEFAULT_OPTIMIZER, help="adamw: decoupled weight decay; adam: torch's Adam, "
+                                  "decay added to the gradient, which switches gated-off branches off for good "
+                                  "(docs/training.md)")
+    reinit_lr_scale: float = _optim(1.0, range=(0, INF), help="learning rate of the --reinit modules relative to "
+                                    "--lr (a fresh block in a trained model may learn faster than the rest)")
     seed: int = _optim(0, help="every random stream of the run")
     augment: bool = _data(False, help="flip / rotate / shift / colour jitter")
     templates: TemplateSet = _data("train", help="instruction templates to train on")
@@ -138,6 +154,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.fusion is not None:
             self.fusion = tuple(self.fusion)
+        if self.reinit is not None:
+            self.reinit = tuple(self.reinit)
 
     # ---- checks ---------------------------------------------------------------------------
     def validate(self, need_data: bool = True) -> "TrainConfig":
@@ -205,6 +223,12 @@ class TrainConfig:
                 fail(f"model option {name} must be a number >= 0, got {value!r}")
         if not self.lr > 0:
             fail(f"lr must be > 0, got {self.lr!r}")
+        if self.reinit and not self.init:
+            fail("--reinit names modules of an --init model; a run without --init trains every module afresh")
+        if self.reinit_lr_scale != 1.0 and not self.reinit:
+            fail("--reinit-lr-scale sets the rate of the --reinit modules; name them with --reinit")
+        if not self.reinit_lr_scale > 0:
+            fail(f"reinit_lr_scale must be > 0, got {self.reinit_lr_scale!r}")
         return self
 
     def resolved(self) -> "TrainConfig":
@@ -238,8 +262,9 @@ class TrainConfig:
     # ---- JSON / YAML ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        if d["fusion"] is not None:
-            d["fusion"] = list(d["fusion"])
+        for name in ("fusion", "reinit"):
+            if d[name] is not None:
+                d[name] = list(d[name])
         return d
 
     @classmethod
@@ -256,8 +281,14 @@ class TrainConfig:
             raise GraspclipError(f"{source}: {exc}") from exc
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "TrainConfig":
-        """Read a ``.json``, ``.yaml`` or ``.yml`` config file."""
+    def load_run(cls, path: str | os.PathLike) -> "TrainConfig":
+        """A run's own config.json; a field it lacks, written before the field existed, takes the value
+        that run trained with (``LEGACY_RUN_VALUES``), so that it resumes as it was."""
+        return cls.load(path, defaults=LEGACY_RUN_VALUES)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, defaults: dict | None = None) -> "TrainConfig":
+        """Read a ``.json``, ``.yaml`` or ``.yml`` config file (``defaults``: values of the fields it lacks)."""
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
@@ -272,6 +303,8 @@ class TrainConfig:
                 d = json.loads(text)
         except Exception as exc:  # yaml.YAMLError / json.JSONDecodeError, with their line numbers
             raise GraspclipError(f"config file {path} does not parse: {exc}") from None
+        if defaults and isinstance(d, dict):
+            d = {**defaults, **d}
         return cls.from_dict(d or {}, source=str(path))
 
     def to_json(self) -> str:

@@ -42,7 +42,7 @@ from ..errors import GraspclipError
 from ..evaluate import evaluate
 from ..models.runtime import flushed_denormals
 from . import inputs
-from .build import build_model, open_dataset, save_model, sparse_heads, trainable_parameters, validation_side
+from .build import build_model, make_optimizer, open_dataset, save_model, sparse_heads, validation_side
 from .cache import FeatureCache
 from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_checkpoint
 from .config import BEST_DIR, CONFIG_FILE, FINAL_DIR, SUMMARY_FILE, TrainConfig
@@ -186,7 +186,7 @@ class Trainer:
             eval_ds = None
         sampler = ResumableSampler(len(train_ds), seed=cfg.seed, rank=info.rank, world_size=info.world_size)
         steps_per_epoch = math.ceil(sampler.per_rank / cfg.batch_size)
-        optimizer = torch.optim.Adam(trainable_parameters(model), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        optimizer = make_optimizer(cfg, model)
         features = FeatureCache(model, cfg.cache, cache_visual=cfg.use_cache and not cfg.augment,
                                 cache_text=cfg.use_cache)
         state, resumed = self._resume(run_dir, model, optimizer, info)
@@ -199,7 +199,7 @@ class Trainer:
         cfg = self.config
         path = run_dir / CONFIG_FILE
         if path.is_file():
-            saved = TrainConfig.load(path)
+            saved = TrainConfig.load_run(path)
             moved = inputs.moved_fields(run_dir, cfg, saved)  # same data / init under another path
             problems = cfg.resume_mismatches(saved, same_content=frozenset(moved))
             problems += inputs.changed_fields(run_dir, cfg)
@@ -276,7 +276,7 @@ class Trainer:
         targets = {k: v.to(s.info.device, non_blocking=True) for k, v in batch["maps"].items()}
         grasp_pixels = targets["quality"][:, 0] > 0 if s.sparse else None
         for group in s.optimizer.param_groups:
-            group["lr"] = self.config.lr * self.config.lr_factor(s.state.step)
+            group["lr"] = self.config.lr * group.get("lr_scale", 1.0) * self.config.lr_factor(s.state.step)
         total, parts = s.model.loss(s.net(visual, text, grasp_pixels), targets)
         loss = float(total.detach())
         if not math.isfinite(loss):
