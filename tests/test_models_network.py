@@ -85,6 +85,33 @@ def test_fag_gates_start_at_zero_and_the_block_is_the_identity(features):
     assert torch.allclose(fag(x, padded), y, atol=1e-5)
 
 
+def test_a_decayed_fag_block_predicts_as_its_constant_shift_and_a_live_one_does_not(features):
+    """What torch's Adam with weight decay left of every trained FAG (docs/training.md, Study 22):
+    weights of ~1e-31, gates of ~1e-5, output biases of ~1e-4. In eval mode it is x + a constant."""
+    _, text = features
+    torch.manual_seed(0)
+    fag = AffordanceAttention(channels=32, token_dim=384, num_heads=4, ffn_ratio=2).eval()
+    x = torch.randn(2, 32, 5, 7)
+    with torch.no_grad():
+        for alpha in (fag.alpha_sa, fag.alpha_ca, fag.alpha_ffn):
+            alpha.fill_(0.5)  # open gates: only the weights are dead
+    assert fag.gated_off_shift() is None  # a live block runs in full
+    with torch.no_grad():
+        for name, p in fag.named_parameters():
+            if not name.startswith("alpha") and name not in ("self_attn.out.bias", "cross_attn.out.bias",
+                                                            "ffn.2.bias"):
+                p.mul_(1e-31)
+    shift = fag.gated_off_shift()
+    assert shift is not None and shift.shape == (32,)
+    fast = fag(x, text)
+    full = fag.train()(x, text)  # training never takes the short cut
+    fag.eval()
+    assert torch.allclose(fast, full, rtol=0, atol=1e-6) and not torch.equal(full, x)
+    with torch.no_grad():
+        fag.self_attn.q.weight[0, 0] = 1e-3  # a weight moves (an optimiser step): the short cut is re-decided
+    assert fag.gated_off_shift() is None
+
+
 # ---- gradients --------------------------------------------------------------------------------
 def test_gradients_reach_the_trainable_parts_only(offline):
     model = small_model(offline).train()

@@ -43,6 +43,9 @@ CATEGORY_LEVELS: tuple[str, ...] = typing.get_args(CategoryLevel)
 # learned something) and its logits are scaled up, which under Adam is that much more rate for it alone.
 CATEGORY_LOGIT_SCALE = 10.0
 GATE_INIT = 0.0  # the paper's alpha: attention branches start switched off
+# A FAG weight below this in magnitude cannot move a float32 feature: every path from the map or the
+# words to the block's output multiplies through such weights (AffordanceAttention.gated_off_shift).
+DEAD_WEIGHT = 1e-20
 
 
 def group_norm(channels: int) -> nn.GroupNorm:
@@ -92,6 +95,9 @@ class SkipGate(SentenceGate):
 
     def __init__(self, channels: int, sentence_dim: int, norm: bool = False):
         super().__init__(channels, sentence_dim, norm)
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
         nn.init.zeros_(self.proj.weight)
         nn.init.zeros_(self.proj.bias)
 
@@ -146,7 +152,45 @@ class AffordanceAttention(nn.Module):
         self.alpha_ca = nn.Parameter(torch.tensor(GATE_INIT))
         self.alpha_ffn = nn.Parameter(torch.tensor(GATE_INIT))
 
+    def reset_parameters(self) -> None:
+        """The gates only (its layers reset themselves): the block as it starts, the identity."""
+        with torch.no_grad():
+            for alpha in (self.alpha_sa, self.alpha_ca, self.alpha_ffn):
+                alpha.fill_(GATE_INIT)
+
+    def gates(self) -> dict[str, float]:
+        return {"sa": self.alpha_sa.item(), "ca": self.alpha_ca.item(), "ffn": self.alpha_ffn.item()}
+
+    def _output_biases(self) -> tuple[nn.Parameter, ...]:
+        return (self.self_attn.out.bias, self.cross_attn.out.bias, self.ffn[2].bias)
+
+    def gated_off_shift(self) -> torch.Tensor | None:
+        """The constant (C,) this block adds to every position, when every weight but the gates and the
+        three branches' output biases is below ``DEAD_WEIGHT`` (what torch's Adam with weight decay left
+        of every model trained with it: docs/training.md, Study 22); else None.
+
+        Then the layer norms give ~0, the attentions average values of ~0, the FFN's GELU sees ~0, and
+        each branch outputs its output bias: the block is x + sum(alpha * bias), to float32 precision,
+        for any map and words. Prediction takes that form (no attention over the 40 x 40 map)."""
+        params = list(self.parameters())
+        key = tuple(p._version for p in params)
+        cached = self.__dict__.get("_shift")
+        if cached is None or cached[0] != key:
+            kept = {id(p) for p in (self.alpha_sa, self.alpha_ca, self.alpha_ffn, *self._output_biases())}
+            dead = all(float(p.detach().abs().max()) < DEAD_WEIGHT for p in params if id(p) not in kept)
+            shift = None
+            if dead:
+                with torch.no_grad():
+                    shift = sum(a * bias for a, bias in zip((self.alpha_sa, self.alpha_ca, self.alpha_ffn),
+                                                          self._output_biases())).detach().clone()
+            cached = self.__dict__["_shift"] = (key, shift)
+        return cached[1]
+
     def forward(self, x: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+        if not self.training:
+            shift = self.gated_off_shift()
+            if shift is not None:
+                return x + shift[None, :, None, None]
         b, c, h, w = x.shape
         z = x.flatten(2).transpose(1, 2)  # (B, HW, C)
         q = self.norm_sa(z)
