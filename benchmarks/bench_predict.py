@@ -9,8 +9,9 @@
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
 too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
-decoder + decoding); ``predict(encoding), full angle map`` = the same with the angle head run over the
-whole map, as predict did before it ran it at the peaks only (and as ``return_maps=True`` still does); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
+decoder + decoding); ``predict(encoding), no short cuts`` = the same as on 2026-12-23: the plain text
+encoder (not its TorchScript form), FAG computed in full (not as the constant a decayed block adds) and
+the angle head over the whole map (as ``return_maps=True`` still does); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
 their rerank from crops (graspclip.models.second_look). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
 average is printed because other processes on a shared machine inflate the numbers.
 
@@ -23,6 +24,7 @@ threads then wait on each other at every op and predict takes seconds, not milli
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
 import statistics
@@ -111,6 +113,21 @@ def main() -> None:
         print(f"{row:34s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
 
 
+@contextlib.contextmanager
+def fag_in_full(model):
+    """FAG blocks computed in full, never as the constant a decayed block adds (its train mode)."""
+    from graspclip.models.fusion import AffordanceAttention
+
+    blocks = [m for m in model.fusion.modules() if isinstance(m, AffordanceAttention)]
+    for block in blocks:
+        block.train()
+    try:
+        yield
+    finally:
+        for block in blocks:
+            block.eval()
+
+
 def model_rows(model, image, look=None) -> dict:
     """The timed calls of one model (and its second look), by row name."""
     encoding = model.encode_image(image)
@@ -121,19 +138,25 @@ def model_rows(model, image, look=None) -> dict:
             fn()
         return run
 
-    visual, text = encoding.visual, model.encode_text([INSTRUCTION])
+    visual, text = encoding.visual, model.encode_text([INSTRUCTION], fast=True)
     v_fag = model.fusion(visual, text)["v_fag"]
     out = model.decoder(v_fag)
     q = torch.sigmoid(out["quality"][0, 0]).numpy()
     a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
     size = (model.config.input_size, model.config.input_size)
-    def full_angle_map():  # predict(encoding) as it was before the angle head ran at the peaks only
+
+    def no_short_cuts():  # predict(encoding) as on 2026-12-23: plain text encoder, FAG in full, full angle map
         from graspclip.inference import decode_grasps
 
         tuned = {"high_tuned": True} if model.high_stage is not None else {}
-        o = model.forward_features(encoding.visual, model.encode_text([INSTRUCTION]), **tuned)
+        with fag_in_full(model):
+            o = model.forward_features(encoding.visual, model.encode_text([INSTRUCTION]), **tuned)
         decode_grasps(model.codec, encoding.transform, torch.sigmoid(o["quality"][0, 0]).numpy(), o["angle"][0].numpy(),
                       torch.sigmoid(o["width"][0, 0]).numpy(), 1)
+
+    def fusion_in_full():
+        with fag_in_full(model):
+            model.fusion(visual, text)
 
     second = {}
     if look is not None:
@@ -145,12 +168,14 @@ def model_rows(model, image, look=None) -> dict:
     return {
         "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
         "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
-        "predict(encoding), full angle map": uncached(full_angle_map),
+        "predict(encoding), no short cuts": uncached(no_short_cuts),
         **second,
         "  preprocess": lambda: model.preprocess(image),
         "  encode_image": lambda: model.encode_image(image),
-        "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION])),
+        "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION], fast=True)),
+        "  encode_text, plain encoder": uncached(lambda: model.encode_text([INSTRUCTION])),
         "  fusion": lambda: model.fusion(visual, text),
+        "  fusion, FAG in full": fusion_in_full,
         "  decoder": lambda: model.decoder(v_fag, angle_map=False),
         "  decoder, full angle map": lambda: model.decoder(v_fag),
         "  codec.decode": lambda: model.codec.decode(q, a, wm, size, 1),

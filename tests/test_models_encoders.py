@@ -127,6 +127,26 @@ def test_inference_form_gives_the_plain_features_and_keeps_the_state(offline):
     assert offline._inference_visual() is form  # built once
 
 
+def test_text_inference_form_gives_the_plain_features_for_any_batch_and_length(offline):
+    from graspclip.models.encoders import FAST_TEXT_AFTER
+    from graspclip.train.cache import weights_fingerprint
+
+    state, fingerprint = offline.state_dict(), weights_fingerprint(offline)
+    offline.__dict__.pop("_fast_text_calls", None)
+    offline.__dict__.pop("_inference_text_form", None)
+    batches = [["use the mug to pour water"],  # the trace's example lengths, then others, padded
+               ["pick up the hammer", "use the knife to cut the apple into small pieces, carefully", "mug"]]
+    for i, batch in enumerate(batches * FAST_TEXT_AFTER):
+        plain, fast = offline.encode_text(batch), offline.encode_text(batch, fast=True)
+        assert torch.equal(fast.mask, plain.mask)
+        torch.testing.assert_close(fast.tokens[fast.mask], plain.tokens[plain.mask], rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(fast.sentence, plain.sentence, rtol=1e-5, atol=1e-5)
+        built = "_inference_text_form" in offline.__dict__
+        assert built == (i + 1 >= FAST_TEXT_AFTER)  # a one-shot prediction runs the plain encoder
+    assert offline._inference_text().model is offline.text.model  # the same weights, traced beside them
+    assert offline.state_dict().keys() == state.keys() and weights_fingerprint(offline) == fingerprint
+
+
 def test_random_encoder_is_seeded_and_untrained(offline):
     a, b, c = create_encoder("random", seed=0), create_encoder("random", seed=0), create_encoder("random", seed=1)
     x = torch.rand(1, 3, 64, 64)

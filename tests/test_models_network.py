@@ -176,14 +176,17 @@ def test_text_features_are_cached_per_instruction(offline, monkeypatch):
     model = small_model(offline)
     calls = []
     original = offline.encode_text
-    monkeypatch.setattr(offline, "encode_text", lambda texts: calls.append(list(texts)) or original(texts))
+    monkeypatch.setattr(offline, "encode_text",
+                        lambda texts, fast=False: calls.append(list(texts)) or original(texts, fast=fast))
     a = model.encode_text(["a mug", "a knife", "a mug"])
     b = model.encode_text(["a knife"])
     assert calls == [["a mug", "a knife"]]
     assert torch.equal(a.sentence[1], b.sentence[0]) and torch.equal(a.sentence[0], a.sentence[2])
     monkeypatch.setattr(graspclip_module, "TEXT_CACHE_SIZE", 2)
     model.encode_text(["a spoon"])
-    assert list(model._text_cache) == ["a knife", "a spoon"]  # least recently used went first
+    assert list(model._text_cache) == [(False, "a knife"), (False, "a spoon")]  # least recently used went first
+    model.encode_text(["a spoon"], fast=True)  # prediction's form is cached apart from training's
+    assert calls[-1] == ["a spoon"] and list(model._text_cache) == [(False, "a spoon"), (True, "a spoon")]
 
 
 # ---- config -----------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ def two_category_look(beta: float) -> sl.SecondLook:
 
 
 class FakeModel:
-    def encode_text(self, instructions):
+    def encode_text(self, instructions, fast=False):
         from graspclip.models.features import TextFeatures
 
         n = len(instructions)

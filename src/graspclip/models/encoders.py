@@ -24,6 +24,7 @@ from .instructions import validate_instructions
 
 DEFAULT_ENCODER = "offline"
 DEFAULT_SEED = 0
+FAST_TEXT_AFTER = 2  # FrozenEncoder.encode_text(fast=True) builds the text inference form at this call
 
 
 class FrozenEncoder(nn.Module):
@@ -87,8 +88,24 @@ class FrozenEncoder(nn.Module):
         return built[1]
 
     @torch.no_grad()
-    def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
-        return self.text(validate_instructions(instructions))
+    def encode_text(self, instructions: Sequence[str], fast: bool = False) -> TextFeatures:
+        """``fast``: through the text backbone's inference form (its ``for_inference()``, if it has
+        one: MiniLM's TorchScript trace), the same features within float rounding. Built at the
+        ``FAST_TEXT_AFTER``-th fast call, so a one-shot prediction does not pay for a trace it uses once."""
+        instructions = validate_instructions(instructions)
+        return (self._inference_text() if fast else self.text)(instructions)
+
+    def _inference_text(self) -> nn.Module:
+        calls = self.__dict__["_fast_text_calls"] = self.__dict__.get("_fast_text_calls", 0) + 1
+        param = next(self.text.parameters(), None)
+        where = None if param is None else (param.device, param.dtype)
+        built = self.__dict__.get("_inference_text_form")
+        if built is None or built[0] != where:
+            make = getattr(self.text, "for_inference", None)
+            if make is None or calls < FAST_TEXT_AFTER:
+                return self.text
+            built = self.__dict__["_inference_text_form"] = (where, make())
+        return built[1]
 
     def tuned_stage(self, level: str) -> "TunedStage":
         """A trainable copy of the visual backbone's stages that end at ``level`` ("mid": low -> mid,

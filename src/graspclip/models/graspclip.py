@@ -91,7 +91,7 @@ class GraspCLIP(nn.Module):
                                     self.codec.num_bins, target_head=config.target_weight > 0)
         label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
         self.register_buffer("label_kernel", label_kernel, persistent=False)
-        self._text_cache: OrderedDict[str, TextFeatures] = OrderedDict()
+        self._text_cache: OrderedDict[tuple[bool, str], TextFeatures] = OrderedDict()
 
     @property
     def device(self) -> torch.device:
@@ -160,22 +160,24 @@ class GraspCLIP(nn.Module):
             return self.tuned_features(visual.low, visual.mid, fast=fast)
         return self.tuned_features(levels[0], levels[1] if len(levels) > 1 else None, fast=fast)
 
-    def encode_text(self, instructions: Sequence[str]) -> TextFeatures:
+    def encode_text(self, instructions: Sequence[str], fast: bool = False) -> TextFeatures:
         """Frozen text features, each instruction encoded once and kept in an LRU cache.
 
         Tokens are padded to the batch's longest instruction, not to the encoder's 77: padded
         positions are masked out of every attention, so trimming them changes nothing but the
         cost (and keeps a cached instruction ~20 KB instead of CLIP's 77 x 512 floats).
+        ``fast``: the text encoder's inference form (``FrozenEncoder.encode_text``), as ``predict``
+        uses; its rows are cached apart, so training's features stay the plain encoder's.
         """
         instructions = validate_instructions(instructions)
-        missing = list(dict.fromkeys(t for t in instructions if t not in self._text_cache))
+        missing = list(dict.fromkeys(t for t in instructions if (fast, t) not in self._text_cache))
         if missing:
-            for text, row in zip(missing, self.encoder.encode_text(missing).rows()):
-                self._text_cache[text] = row
+            for text, row in zip(missing, self.encoder.encode_text(missing, fast=fast).rows()):
+                self._text_cache[fast, text] = row
         rows = []
         for text in instructions:
-            self._text_cache.move_to_end(text)
-            rows.append(self._text_cache[text])
+            self._text_cache.move_to_end((fast, text))
+            rows.append(self._text_cache[fast, text])
         while len(self._text_cache) > TEXT_CACHE_SIZE:
             self._text_cache.popitem(last=False)
         return TextFeatures.cat(rows).to(self.device)
@@ -298,7 +300,8 @@ class GraspCLIP(nn.Module):
         tuned = {"high_tuned": True} if self.high_stage is not None else {}  # subclasses may keep the older signature
         # Without maps the angle head runs only at the peaks decoding reads: its full map is 120
         # channels at map resolution, the largest tensor of a prediction.
-        outputs = self.forward_features(visual, self.encode_text(instructions), angle_map=return_maps, **tuned)
+        outputs = self.forward_features(visual, self.encode_text(instructions, fast=True), angle_map=return_maps,
+                                        **tuned)
         quality = torch.sigmoid(outputs["quality"][:, 0]).cpu().numpy()
         width = torch.sigmoid(outputs["width"][:, 0]).cpu().numpy()
         if "angle" in outputs:

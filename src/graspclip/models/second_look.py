@@ -101,7 +101,7 @@ class SecondLook(nn.Module, Reranker):
                          side: int) -> np.ndarray:
         points = np.array([[g.x, g.y] for g in head], np.float32)
         feats = crop_features(model, rgb, points, side, self.config.crop_input)
-        sentence = model.encode_text([instruction]).sentence.float().cpu()
+        sentence = model.encode_text([instruction], fast=True).sentence.float().cpu()  # as predict encoded it
         quality = torch.tensor([[g.score for g in head]], dtype=torch.float32)
         return self.scores(quality, self.match(feats[None], sentence))[0].numpy()
 
