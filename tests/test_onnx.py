@@ -106,6 +106,34 @@ def test_a_tuned_model_runs_its_tuned_stages_once_in_the_visual_graph(tmp_path, 
         assert np.abs(mt["quality"] - mo["quality"]).max() < 1e-4
 
 
+def test_a_model_whose_fag_is_dead_exports_without_the_words_and_predicts_alike(tmp_path):
+    """As every model trained with torch's Adam (docs/training.md, Study 22): its FAG is the constant
+    it adds, so its fusion graph reads no tokens, and the runtime feeds the graph what it declares."""
+    import onnxruntime as ort
+    import torch
+
+    from graspclip.onnx.export import export_onnx
+
+    model = tiny_model_copy()
+    fag = model.fusion.fine.grounding
+    with torch.no_grad():
+        for name, p in fag.named_parameters():
+            if not name.startswith("alpha") and not name.endswith("out.bias") and name != "ffn.2.bias":
+                p.mul_(1e-31)
+            elif name.startswith("alpha"):
+                p.fill_(1e-3)
+    model.eval()
+    assert fag.gated_off_shift() is not None
+    directory = export_onnx(model, tmp_path / "dead")
+    session = ort.InferenceSession(str(directory / fmt.FUSION), providers=["CPUExecutionProvider"])
+    assert {i.name for i in session.get_inputs()} == {"low", "mid", "high", "sentence"}
+    onnx_model = OnnxGraspModel.load(directory, threads=1)
+    image = example_array("kitchen")
+    for text in INSTRUCTIONS:
+        (_, mt), (_, mo) = model.predict(image, text, return_maps=True), onnx_model.predict(image, text, return_maps=True)
+        assert np.abs(mt["quality"] - mo["quality"]).max() < 1e-4
+
+
 def test_the_shipped_tokenizer_matches_the_models(exported, torch_model):
     onnx_model = OnnxGraspModel.load(exported)
     hf = torch_model.encoder.text.tokenizer

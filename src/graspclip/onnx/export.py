@@ -112,7 +112,8 @@ def _check(path: Path, feeds: dict, expected, what: str) -> None:
     import onnxruntime as ort
 
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    got = session.run(None, {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in feeds.items()})
+    feeds = {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in feeds.items()}
+    got = session.run(None, fmt.declared_feeds(session, feeds))
     for name, a, b in zip(session.get_outputs(), got, expected):
         err = float(np.abs(a - b.numpy()).max())
         if a.shape != tuple(b.shape) or err > CHECK_ATOL:

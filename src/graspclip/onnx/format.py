@@ -11,7 +11,10 @@
 
 The fusion graph takes tokens padded to ``max_tokens``: a traced graph may keep the word count
 it saw as a constant in its reshapes, and padded words are masked out of every attention, so
-padding changes nothing (the export checks it against the unpadded PyTorch result).
+padding changes nothing (the export checks it against the unpadded PyTorch result). A graph
+declares only the inputs it reads: a model whose FAG block is dead (every model trained with torch's
+Adam, docs/training.md, Study 22) reads no words, so its fusion graph has no ``tokens`` or ``mask``;
+callers offer every input and :func:`declared_feeds` passes each graph its own.
 Both sides import this module; it needs only the standard library.
 """
 
@@ -33,6 +36,13 @@ TEXT_INPUTS, TEXT_OUTPUTS = ("input_ids", "attention_mask", "token_type_ids"), (
 FUSION_INPUTS = ("low", "mid", "high", "sentence", "tokens", "mask")
 FUSION_OUTPUTS = ("quality", "angle", "width")
 LOOK_INPUTS, LOOK_OUTPUTS = ("crops", "sentence", "quality"), ("scores",)
+
+
+def declared_feeds(session, feeds: dict) -> dict:
+    """The entries of ``feeds`` that an ONNX Runtime ``session``'s graph declares as inputs (the
+    exporter drops an input the graph never reads, and ONNX Runtime refuses an undeclared one)."""
+    names = {i.name for i in session.get_inputs()}
+    return {k: v for k, v in feeds.items() if k in names}
 
 
 def write_config(out_dir: Path, model_config: dict, max_tokens: int, version: str,

@@ -100,8 +100,9 @@ class OnnxGraspModel:
         enc = image if isinstance(image, OnnxImageEncoding) else self.encode_image(image)
         sentence, tokens, mask = self.encode_text(instruction)
         low, mid, high = enc.visual
-        quality, angle, width = self.sessions["fusion"].run(list(fmt.FUSION_OUTPUTS), {
-            "low": low, "mid": mid, "high": high, "sentence": sentence, "tokens": tokens, "mask": mask})
+        fusion = self.sessions["fusion"]
+        quality, angle, width = fusion.run(list(fmt.FUSION_OUTPUTS), fmt.declared_feeds(fusion, {
+            "low": low, "mid": mid, "high": high, "sentence": sentence, "tokens": tokens, "mask": mask}))
         return decode_grasps(self.codec, enc.transform, sigmoid(quality[0, 0]), angle[0], sigmoid(width[0, 0]),
                              top_k, return_maps)
 
