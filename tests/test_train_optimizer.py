@@ -78,7 +78,7 @@ def test_reinit_gives_fresh_seeded_weights_to_the_named_module_only():
     torch.manual_seed(7)
     reinitialise(model, (FAG,))
     assert fag.gates() == {"sa": 0.0, "ca": 0.0, "ffn": 0.0}  # the block starts as the identity again
-    assert float(fag.self_attn.q.weight.abs().sum()) > 0 and float(fag.norm_sa.weight.mean()) == 1.0
+    assert fag.self_attn.q.weight.abs().sum().item() > 0 and fag.norm_sa.weight.mean().item() == 1.0
     assert all(torch.equal(v, model.state_dict()[k]) for k, v in others.items())
     again = tiny_model(seed=1)
     torch.manual_seed(7)
