@@ -17,8 +17,10 @@ cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
 PY=${PYTHON:-.venv/bin/python}
 export MUJOCO_GL=${MUJOCO_GL:-egl}
+# Every phase trained with torch's Adam, whose decay kept FAG switched off (docs/training.md, Study 22);
+# `graspclip train` defaults to AdamW since, so the recipe names the optimizer it was made with.
 COMMON=(--data data/main --split scene --batch-size 8 --val-data data/val --eval-every 500 --eval-samples 300
-        --log-every 25 --checkpoint-every 250 --threads "${THREADS:-2}" --no-progress)
+        --log-every 25 --checkpoint-every 250 --threads "${THREADS:-2}" --no-progress --optimizer adam)
 
 # 1. Data: training (seed 0), validation for every choice (seed 1), a fresh seed read once for the report.
 $G data generate --out data/main --scenes 1500 --seed 0 --workers 2 --no-progress
