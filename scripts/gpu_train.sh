@@ -6,6 +6,11 @@
 #
 #   OUT=/tmp/out bash scripts/gpu_train.sh                       # on the device machine ($OUT comes back)
 #   OUT=/tmp/out SCENES=8 VAL_SCENES=4 STEPS=4 LIST_LIMIT=20 bash scripts/gpu_train.sh   # a toy run, to test it on CPU
+#   OUT=/tmp/out INIT=none bash scripts/gpu_train.sh             # from scratch with the shipped model's options
+#
+# INIT=none trains the shipped architecture and losses from scratch under AdamW, where FAG takes part from
+# the start: every model so far had it switched off by torch's Adam (docs/training.md, Study 22), so this
+# is the run that tests the paper's claim; the default continues the shipped model (whose FAG stays shut).
 #
 # Budget (about 10 minutes in all): TIME_LIMIT seconds for training; the run checkpoints every 250
 # steps and stops cleanly on SIGTERM, so `timeout` leaves a resumable run and a final model.
@@ -19,6 +24,13 @@ VAL_SCENES=${VAL_SCENES:-200}
 STEPS=${STEPS:-20000}
 BATCH=${BATCH:-32}
 LR=${LR:-6e-4}  # the CPU recipe's 3e-4 at batch 8, scaled by sqrt(32 / 8)
+INIT=${INIT:-src/graspclip/assets/model}
+if [ "$INIT" = none ]; then  # the options src/graspclip/assets/model/config.json was trained with
+  START=(--model-option input_size=320 --model-option tune_high=true --model-option tune_mid=true
+         --model-option rank_weight=0.6 --model-option angle_label_sigma=2 --model-option target_weight=1)
+else
+  START=(--init "$INIT" --model-option decoding=preset)
+fi
 TIME_LIMIT=${TIME_LIMIT:-330}
 RERANK_SCENES=${RERANK_SCENES:-600}  # the second look's lists (seed 8), as scripts/train_shipped_model.sh step 11
 LIST_LIMIT=${LIST_LIMIT:-4000}
@@ -35,12 +47,12 @@ $G data generate --out data/fresh --scenes "$VAL_SCENES" --seed 2026 --workers "
 $G data generate --out data/rerank --scenes "$RERANK_SCENES" --seed 8 --workers "$WORKERS" --no-progress
 echo "data: $(( $(date +%s) - t0 )) s" >>"$OUT/timing.txt"
 
-# The shipped recipe (docs/training.md), at the GPU's batch size and lr scaled with it.
+# The shipped recipe (docs/training.md), at the GPU's batch size and lr scaled with it (from scratch with INIT=none).
 t0=$(date +%s)
-timeout -s TERM "$TIME_LIMIT" $G train --data data/main --split scene --init src/graspclip/assets/model \
+timeout -s TERM "$TIME_LIMIT" $G train --data data/main --split scene "${START[@]}" \
   --out "$OUT/run" --steps "$STEPS" --batch-size "$BATCH" --lr "$LR" --seed 0 --val-data data/val \
   --eval-every 1000 --eval-samples 300 --log-every 50 --checkpoint-every 250 --num-workers 4 \
-  --model-option decoding=preset --no-progress || true
+  --no-progress || true
 # A stopped run has a checkpoint, not a final model: "train" again to the checkpoint's step finalises it.
 if [ ! -d "$OUT/run/final" ]; then
   at=$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["train"]["step"])' "$OUT/run/checkpoint/state.json")
