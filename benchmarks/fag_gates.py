@@ -25,12 +25,6 @@ def fag_blocks(model) -> dict[str, AffordanceAttention]:
     return {name: m for name, m in model.fusion.named_modules() if isinstance(m, AffordanceAttention)}
 
 
-def largest_weight(block: AffordanceAttention) -> float:
-    kept = {id(p) for p in (block.alpha_sa, block.alpha_ca, block.alpha_ffn, block.self_attn.out.bias,
-                            block.cross_attn.out.bias, block.ffn[2].bias)}
-    return max(float(p.detach().abs().max()) for p in block.parameters() if id(p) not in kept)
-
-
 def first_image(data: Path):
     import numpy as np
     from PIL import Image
@@ -71,7 +65,7 @@ def main() -> None:
                 block.eval()
                 g = block.gates()
                 print(f"{directory[-44:]:44s} {name:22s} {g['sa']:10.2e} {g['ca']:10.2e} {g['ffn']:10.2e} "
-                      f"{largest_weight(block):9.1e} {'yes' if block.gated_off_shift() is not None else 'no':>6s} "
+                      f"{block.largest_weight():9.1e} {'yes' if block.gated_off_shift() is not None else 'no':>6s} "
                       f"{moved:10.1e}")
 
 

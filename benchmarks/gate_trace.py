@@ -15,7 +15,7 @@ import csv
 import sys
 from pathlib import Path
 
-from fag_gates import fag_blocks, largest_weight
+from fag_gates import fag_blocks
 
 GATES_FILE = "gates.csv"
 
@@ -47,7 +47,7 @@ def main() -> None:
         row = [step]
         for block in blocks.values():
             g = block.gates()
-            row += [g["sa"], g["ca"], g["ffn"], largest_weight(block)]
+            row += [g["sa"], g["ca"], g["ffn"], block.largest_weight()]
         new = not path.is_file()
         with path.open("a", newline="") as f:
             out = csv.writer(f)

@@ -164,6 +164,12 @@ class AffordanceAttention(nn.Module):
     def _output_biases(self) -> tuple[nn.Parameter, ...]:
         return (self.self_attn.out.bias, self.cross_attn.out.bias, self.ffn[2].bias)
 
+    def largest_weight(self) -> float:
+        """max |w| over every weight but the gates and the three branches' output biases: the weights
+        every path from the map or the words to the block's output multiplies through."""
+        kept = {id(p) for p in (self.alpha_sa, self.alpha_ca, self.alpha_ffn, *self._output_biases())}
+        return max(float(p.detach().abs().max()) for p in self.parameters() if id(p) not in kept)
+
     def gated_off_shift(self) -> torch.Tensor | None:
         """The constant (C,) this block adds to every position, when every weight but the gates and the
         three branches' output biases is below ``DEAD_WEIGHT`` (what torch's Adam with weight decay left
@@ -172,14 +178,11 @@ class AffordanceAttention(nn.Module):
         Then the layer norms give ~0, the attentions average values of ~0, the FFN's GELU sees ~0, and
         each branch outputs its output bias: the block is x + sum(alpha * bias), to float32 precision,
         for any map and words. Prediction takes that form (no attention over the 40 x 40 map)."""
-        params = list(self.parameters())
-        key = tuple(p._version for p in params)
+        key = tuple(p._version for p in self.parameters())
         cached = self.__dict__.get("_shift")
         if cached is None or cached[0] != key:
-            kept = {id(p) for p in (self.alpha_sa, self.alpha_ca, self.alpha_ffn, *self._output_biases())}
-            dead = all(float(p.detach().abs().max()) < DEAD_WEIGHT for p in params if id(p) not in kept)
             shift = None
-            if dead:
+            if self.largest_weight() < DEAD_WEIGHT:
                 with torch.no_grad():
                     shift = sum(a * bias for a, bias in zip((self.alpha_sa, self.alpha_ca, self.alpha_ffn),
                                                           self._output_biases())).detach().clone()

@@ -16,9 +16,10 @@ def flush_denormals() -> bool:
     """Treat subnormal floats as zero on CPU (x86 FTZ/DAZ). Returns whether the CPU supports it.
 
     Why: models trained with torch's Adam have FAG weights decayed towards 0 (its decay pulls a weight
-    the loss cannot reach to 0: docs/training.md, Study 22), which give subnormal activations, and x86 kernels run several times slower on them. Measured with
-    the shipped cpu-preset model, one thread, batch 8: forward + backward 3.6 s -> 0.7 s (a fresh
-    model: 0.6 s either way). Values below ~1e-38 become 0; no result changes at float32 precision.
+    the loss cannot reach to 0: docs/training.md, Study 22), which give subnormal activations, and x86
+    kernels run several times slower on them. Measured with the shipped cpu-preset model, one thread,
+    batch 8: forward + backward 3.6 s -> 0.7 s (a fresh model: 0.6 s either way). Values below ~1e-38
+    become 0; no result changes at float32 precision.
     """
     return torch.set_flush_denormal(True)
 
