@@ -9,7 +9,9 @@
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
 too); ``predict(encoding)`` = a new instruction on an already-encoded image (text + fusion +
-decoder + decoding); ``predict(encoding), no short cuts`` = the same as on 2026-12-23: the plain text
+decoder + decoding; the fusion's text-free parts come with the encoding after its first instruction);
+``predict(encoding), parts per call`` = the same with those parts computed for every instruction;
+``predict(encoding), no short cuts`` = the same as on 2026-12-23: the plain text
 encoder (not its TorchScript form), FAG computed in full (not as the constant a decayed block adds) and
 the angle head over the whole map (as ``return_maps=True`` still does); with ``--second-look``, ``predict + second look`` = ``predict`` of its top-K and
 their rerank from crops (graspclip.models.second_look). Then the parts. Medians over ``--repeats`` calls after warm-up; the load
@@ -140,6 +142,7 @@ def model_rows(model, image, look=None) -> dict:
 
     visual, text = encoding.visual, model.encode_text([INSTRUCTION], fast=True)
     v_fag = model.fusion(visual, text)["v_fag"]
+    parts = model.fusion.prepare(visual)
     out = model.decoder(v_fag)
     q = torch.sigmoid(out["quality"][0, 0]).numpy()
     a, wm = out["angle"][0].numpy(), torch.sigmoid(out["width"][0, 0]).numpy()
@@ -153,6 +156,10 @@ def model_rows(model, image, look=None) -> dict:
             o = model.forward_features(encoding.visual, model.encode_text([INSTRUCTION]), **tuned)
         decode_grasps(model.codec, encoding.transform, torch.sigmoid(o["quality"][0, 0]).numpy(), o["angle"][0].numpy(),
                       torch.sigmoid(o["width"][0, 0]).numpy(), 1)
+
+    def parts_per_call():  # the fusion's text-free parts computed again for every instruction (the path up to commit 00f73b8)
+        encoding.prepared = None
+        model.predict(encoding, INSTRUCTION)
 
     def fusion_in_full():
         with fag_in_full(model):
@@ -168,6 +175,7 @@ def model_rows(model, image, look=None) -> dict:
     return {
         "predict": uncached(lambda: model.predict(image, INSTRUCTION)),
         "predict(encoding)": uncached(lambda: model.predict(encoding, INSTRUCTION)),
+        "predict(encoding), parts per call": uncached(parts_per_call),
         "predict(encoding), no short cuts": uncached(no_short_cuts),
         **second,
         "  preprocess": lambda: model.preprocess(image),
@@ -175,6 +183,7 @@ def model_rows(model, image, look=None) -> dict:
         "  encode_text": uncached(lambda: model.encode_text([INSTRUCTION], fast=True)),
         "  encode_text, plain encoder": uncached(lambda: model.encode_text([INSTRUCTION])),
         "  fusion": lambda: model.fusion(visual, text),
+        "  fusion, text-free parts prepared": lambda: model.fusion(visual, text, parts),
         "  fusion, FAG in full": fusion_in_full,
         "  decoder": lambda: model.decoder(v_fag, angle_map=False),
         "  decoder, full angle map": lambda: model.decoder(v_fag),

@@ -217,6 +217,7 @@ class UpFuse(nn.Module):
 
     def __init__(self, in_channels: int, skip_channels: int, out_channels: int):
         super().__init__()
+        self.skip_channels = skip_channels
         self.conv = nn.Sequential(nn.Conv2d(in_channels + skip_channels, out_channels, 3, padding=1, bias=False),
                                   group_norm(out_channels), nn.ReLU(inplace=True))
         # kernel 4, stride 2, padding 1: exactly x2, and every output pixel sees two input taps
@@ -224,10 +225,21 @@ class UpFuse(nn.Module):
         self.up = nn.Sequential(nn.ConvTranspose2d(out_channels, out_channels, 4, stride=2, padding=1, bias=False),
                                 group_norm(out_channels), nn.ReLU(inplace=True))
 
-    def fuse(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
-        """Upsample, concatenate, 3x3 conv: the fused map at ``skip``'s resolution."""
-        x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
-        return self.conv(torch.cat([x, skip], dim=1))
+    def skip_part(self, skip: torch.Tensor) -> torch.Tensor:
+        """The 3x3 conv's sum over the skip's channels alone. The conv is linear in its input, so
+        conv(cat[x, skip]) = conv_x(x) + conv_skip(skip): a text-free skip's share is computed once
+        per image (``TaskOrientedFusion.prepare``), not once per instruction."""
+        return F.conv2d(skip, self.conv[0].weight[:, -self.skip_channels:], padding=1)
+
+    def fuse(self, x: torch.Tensor, skip: torch.Tensor, skip_part: torch.Tensor | None = None) -> torch.Tensor:
+        """Upsample, concatenate, 3x3 conv: the fused map at ``skip``'s resolution (with
+        ``skip_part``, ``skip_part(skip)`` computed before: only x's channels are convolved here)."""
+        size = skip.shape[-2:] if skip_part is None else skip_part.shape[-2:]
+        x = F.interpolate(x, size=size, mode="bilinear", align_corners=False)
+        if skip_part is None:
+            return self.conv(torch.cat([x, skip], dim=1))
+        y = F.conv2d(x, self.conv[0].weight[:, :-self.skip_channels], padding=1) + skip_part
+        return self.conv[1:](y)
 
     def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
         return self.up(self.fuse(x, skip))
@@ -245,10 +257,14 @@ class FusionStage(nn.Module):
         self.skip_gate = skip_gate
         self.skip_grounding = skip_grounding
 
-    def forward(self, x: torch.Tensor, skip: torch.Tensor, text: TextFeatures) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, skip: torch.Tensor, text: TextFeatures,
+                skip_part: torch.Tensor | None = None) -> torch.Tensor:
+        """``skip_part``: ``up.skip_part(skip)``, computed before (``TaskOrientedFusion.prepare``)."""
         if self.skip_gate is not None:
+            if skip_part is not None:
+                raise GraspclipError("a stage whose skip the sentence gates has no text-free skip part")
             skip = self.skip_gate(skip, text)
-        y = self.up.fuse(self.grounding(x, text), skip)
+        y = self.up.fuse(self.grounding(x, text), skip, skip_part)
         if self.skip_grounding is not None:
             y = self.skip_grounding(y, text)
         return self.up.up(y)
@@ -324,10 +340,23 @@ class TaskOrientedFusion(nn.Module):
             self.coarse.skip_grounding = make_grounding("fag", self.coarse.up.conv[0].out_channels,
                                                         **self.lang).to(device)
 
-    def forward(self, visual: VisualFeatures, text: TextFeatures) -> dict[str, torch.Tensor]:
-        v_high = self.project_high(visual.high)
-        v_cog = self.coarse(v_high, visual.mid, text)
-        v_fag = self.fine(v_cog, visual.low, text)
+    def prepare(self, visual: VisualFeatures) -> dict[str, torch.Tensor]:
+        """What fusion computes from the image alone, for many instructions on one image
+        (``GraspCLIP.predict`` on an ``ImageEncoding``): v_high, and each stage's share of its
+        up-fusion conv from the skip (``UpFuse.skip_part``) unless the sentence gates that skip."""
+        parts = {"v_high": self.project_high(visual.high)}
+        for name, stage, skip in (("coarse", self.coarse, visual.mid), ("fine", self.fine, visual.low)):
+            if stage.skip_gate is None:
+                parts[name] = stage.up.skip_part(skip)
+        return parts
+
+    def forward(self, visual: VisualFeatures, text: TextFeatures,
+                prepared: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+        """``prepared``: ``prepare(visual)`` from before; the same result within float rounding."""
+        prepared = prepared or {}
+        v_high = prepared["v_high"] if "v_high" in prepared else self.project_high(visual.high)
+        v_cog = self.coarse(v_high, visual.mid, text, prepared.get("coarse"))
+        v_fag = self.fine(v_cog, visual.low, text, prepared.get("fine"))
         out = {"v_high": v_high, "v_cog": v_cog, "v_fag": v_fag}
         if self.object_head is not None:
             out[OBJECT_HEAD] = self.object_head(v_cog)

@@ -13,7 +13,7 @@ config.json; the frozen encoder weights come back from their own packages.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Callable, Sequence
@@ -53,6 +53,9 @@ class ImageEncoding:
     visual: VisualFeatures
     transform: LetterboxTransform
     high_tuned: bool = False  # visual's upper levels already come from a model's tuned stages (tune_high, tune_mid)
+    # The fusion's text-free parts (TaskOrientedFusion.prepare), filled by the first predict and kept
+    # for the next instruction, with the token of the model (and weights) that computed them.
+    prepared: tuple[object, dict[str, torch.Tensor]] | None = field(default=None, repr=False, compare=False)
 
 
 def task_oriented_fusion(config: ModelConfig, encoder: FrozenEncoder) -> TaskOrientedFusion:
@@ -92,6 +95,7 @@ class GraspCLIP(nn.Module):
         label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
         self.register_buffer("label_kernel", label_kernel, persistent=False)
         self._text_cache: OrderedDict[tuple[bool, str], TextFeatures] = OrderedDict()
+        self._model_token = object()  # tells this model's prepared encodings from another's
 
     @property
     def device(self) -> torch.device:
@@ -196,16 +200,18 @@ class GraspCLIP(nn.Module):
 
     def forward_features(self, visual: VisualFeatures, text: TextFeatures,
                          grasp_pixels: torch.Tensor | None = None, high_tuned: bool = False,
-                         angle_map: bool = True) -> dict[str, torch.Tensor]:
+                         angle_map: bool = True, prepared: dict[str, torch.Tensor] | None = None
+                         ) -> dict[str, torch.Tensor]:
         """Fusion + decoder on (possibly cached) encoder outputs -> logits maps. ``grasp_pixels``
         (training): the angle head only there, as ``angle_rows`` (see ``GraspDecoder.forward``).
         ``high_tuned``: ``visual.high`` already went through the tuned stages (``predict`` on encodings).
-        ``angle_map=False``: ``v_pred`` instead of the angle map (``GraspDecoder.forward``)."""
+        ``angle_map=False``: ``v_pred`` instead of the angle map (``GraspDecoder.forward``).
+        ``prepared``: the fusion's text-free parts of ``visual`` (``TaskOrientedFusion.prepare``)."""
         if visual.batch_size != text.batch_size:
             raise GraspclipError(f"{visual.batch_size} images but {text.batch_size} instructions")
         if self.high_stage is not None and not high_tuned:  # the tuned stages replace the frozen high level
             visual = self.tuned_features(visual.low, visual.mid)
-        fused = self.fusion(visual, text)
+        fused = self.fusion(visual, text, prepared) if prepared else self.fusion(visual, text)
         out = self.decoder(fused["v_fag"], grasp_pixels, angle_map=angle_map)
         for head in (OBJECT_HEAD, CATEGORY_HEAD):  # training signals only: predict and export skip them
             if head in fused and self.training:
@@ -279,6 +285,21 @@ class GraspCLIP(nn.Module):
                 out[i] = ImageEncoding(visual[row], out[i].transform, high_tuned=True)
         return out
 
+    def _prepared(self, encodings: list[ImageEncoding]) -> dict[str, torch.Tensor] | None:
+        """The fusion's text-free parts of a batch of encodings, computed for those that lack this
+        model's (one batch) and kept on them, so a second instruction on an image skips them."""
+        prepare = getattr(self.fusion, "prepare", None)  # a baseline's own fusion may have none
+        if prepare is None:
+            return None
+        # This model's, at these weights: an optimizer step or load_state_dict bumps a version.
+        token = (self._model_token, sum(p._version for p in self.fusion.parameters()))
+        missing = [e for e in encodings if e.prepared is None or e.prepared[0] != token]
+        if missing:
+            parts = prepare(VisualFeatures.cat([e.visual.to(self.device) for e in missing]))
+            for row, enc in enumerate(missing):
+                enc.prepared = (token, {k: v[row:row + 1] for k, v in parts.items()})
+        return {k: torch.cat([e.prepared[1][k] for e in encodings]) for k in encodings[0].prepared[1]}
+
     @torch.inference_mode()
     def predict(self, image, instruction: str, top_k: int = 1, return_maps: bool = False):
         """Grasps for ``instruction`` in ``image`` (or an ``ImageEncoding``), best first, in original
@@ -298,6 +319,9 @@ class GraspCLIP(nn.Module):
         encodings = self._encode_images(images)
         visual = VisualFeatures.cat([e.visual.to(self.device) for e in encodings])
         tuned = {"high_tuned": True} if self.high_stage is not None else {}  # subclasses may keep the older signature
+        prepared = self._prepared(encodings)
+        if prepared:
+            tuned["prepared"] = prepared
         # Without maps the angle head runs only at the peaks decoding reads: its full map is 120
         # channels at map resolution, the largest tensor of a prediction.
         outputs = self.forward_features(visual, self.encode_text(instructions, fast=True), angle_map=return_maps,
