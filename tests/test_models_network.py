@@ -684,3 +684,16 @@ def test_tuned_stages_inference_form_matches_and_follows_the_weights(offline, fe
                 p.add_(0.01)  # as an optimiser step would: the folded copy must not go stale
             torch.testing.assert_close(stage(x, fast=True), stage(x), rtol=1e-3, atol=1e-4)
     assert not any(k.startswith(("mid_stage._inference", "high_stage._inference")) for k in model.state_dict())
+
+
+def test_a_prediction_without_maps_skips_the_target_head():
+    from graspclip.models.decoder import TARGET_HEAD, GraspDecoder
+
+    decoder = GraspDecoder(8, (8,), (1,), 120, target_head=True).eval()
+    v_fag = torch.rand(1, 8, 16, 16)
+    pixels = torch.zeros(1, 16, 16, dtype=torch.bool)
+    pixels[0, 3, 4] = True
+    with torch.no_grad():
+        assert TARGET_HEAD not in decoder(v_fag, angle_map=False)  # predict without maps never reads it
+        assert TARGET_HEAD in decoder(v_fag)  # return_maps shows it
+        assert TARGET_HEAD in decoder(v_fag, pixels)  # training's loss reads it

@@ -77,7 +77,7 @@ class GraspDecoder(nn.Module):
         ``angle_rows`` (N, num_bins) instead of the ``angle`` map. The loss reads no other pixel of
         it, and the full map is num_bins channels at map resolution: the largest tensor of a step.
         ``angle_map=False`` (prediction without maps): no angle head at all, but ``v_pred`` (B, C, h, w)
-        for it to run at the few peaks decoding reads (``inference.AngleAtPeaks``)."""
+        for it to run at the few peaks decoding reads (``inference.AngleAtPeaks``), and no target head."""
         v_pred = self.body(v_fag)
         out = {"quality": self.quality(v_pred), "width": self.width(v_pred)}
         if grasp_pixels is None and not angle_map:
@@ -87,7 +87,7 @@ class GraspDecoder(nn.Module):
         else:
             rows = v_pred.permute(0, 2, 3, 1)[grasp_pixels]
             out["angle_rows"] = F.linear(rows, self.angle.weight.flatten(1), self.angle.bias)
-        if self.target is not None:
+        if self.target is not None and (angle_map or grasp_pixels is not None):  # not for a prediction without maps
             out[TARGET_HEAD] = self.target(v_pred)
         return out
 
