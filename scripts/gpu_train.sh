@@ -9,8 +9,9 @@
 #   OUT=/tmp/out INIT=none bash scripts/gpu_train.sh             # from scratch with the shipped model's options
 #
 # INIT=none trains the shipped architecture and losses from scratch under AdamW, where FAG takes part from
-# the start: every model so far had it switched off by torch's Adam (docs/training.md, Study 22), so this
-# is the run that tests the paper's claim; the default continues the shipped model (whose FAG stays shut).
+# the start: every shipped model had it switched off by torch's Adam (docs/training.md, Study 22), and at
+# 224 px and 10 000 steps a live FAG was no better than COG alone (Study 23), so this is the run that tests
+# the paper's claim at the shipped scale; the default continues the shipped model (whose FAG stays shut).
 #
 # Budget (about 10 minutes in all): TIME_LIMIT seconds for training; the run checkpoints every 250
 # steps and stops cleanly on SIGTERM, so `timeout` leaves a resumable run and a final model.
