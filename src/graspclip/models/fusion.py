@@ -234,8 +234,7 @@ class UpFuse(nn.Module):
     def fuse(self, x: torch.Tensor, skip: torch.Tensor, skip_part: torch.Tensor | None = None) -> torch.Tensor:
         """Upsample, concatenate, 3x3 conv: the fused map at ``skip``'s resolution (with
         ``skip_part``, ``skip_part(skip)`` computed before: only x's channels are convolved here)."""
-        size = skip.shape[-2:] if skip_part is None else skip_part.shape[-2:]
-        x = F.interpolate(x, size=size, mode="bilinear", align_corners=False)
+        x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
         if skip_part is None:
             return self.conv(torch.cat([x, skip], dim=1))
         y = F.conv2d(x, self.conv[0].weight[:, :-self.skip_channels], padding=1) + skip_part

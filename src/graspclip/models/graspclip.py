@@ -298,6 +298,8 @@ class GraspCLIP(nn.Module):
             parts = prepare(VisualFeatures.cat([e.visual.to(self.device) for e in missing]))
             for row, enc in enumerate(missing):
                 enc.prepared = (token, {k: v[row:row + 1] for k, v in parts.items()})
+            if len(missing) == len(encodings):  # a batch of new encodings (predict on images, eval): as computed
+                return parts
         return {k: torch.cat([e.prepared[1][k] for e in encodings]) for k in encodings[0].prepared[1]}
 
     @torch.inference_mode()
