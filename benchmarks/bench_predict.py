@@ -5,6 +5,8 @@
     python benchmarks/bench_predict.py --model A B     # two models side by side, call by call
     python benchmarks/bench_predict.py --preset paper --repeats 10
     python benchmarks/bench_predict.py --model DIR --second-look   # also predict with DIR's second look
+    python benchmarks/bench_predict.py --model DIR --variant decoder_dims=[16] decoder_upsample=[1]
+                                                       # DIR beside an untrained copy of it with another decoder
 
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
@@ -63,6 +65,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", nargs="+", help="save_pretrained directories (default: a fresh model); "
                         "several are timed in turns, call by call, so machine load hits them alike")
+    parser.add_argument("--variant", nargs="+", metavar="FIELD=JSON",
+                        help="also time an untrained model with the first --model's config (or the preset's) and "
+                             "these ModelConfig fields changed, e.g. decoder_dims=[16] decoder_upsample=[1]")
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--encoder", default="offline")
     parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
@@ -80,6 +85,8 @@ def main() -> None:
         models = {path: GraspCLIP.from_pretrained(path) for path in args.model}
     else:  # latency does not depend on the weights' values
         models = {"fresh": GraspCLIP(ModelConfig.from_preset(args.preset, encoder=args.encoder)).eval()}
+    if args.variant:
+        models[variant_name(args.variant)] = variant_model(next(iter(models.values()), None), args)
     w, h = (int(v) for v in args.image_size.lower().split("x"))
     image = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
 
@@ -87,7 +94,7 @@ def main() -> None:
     if args.second_look:
         from graspclip.models.second_look import SecondLook
 
-        looks = {path: SecondLook.from_pretrained(path) for path in args.model or []}
+        looks.update({path: SecondLook.from_pretrained(path) for path in args.model or []})
     with torch.inference_mode():
         rows = {name: model_rows(model, image, looks[name]) for name, model in models.items()}
         results = {name: {} for name in models}
@@ -113,6 +120,33 @@ def main() -> None:
             cells.append(f"{f'{median:.1f} ({p90:.1f}){mark}':>24s}")
         target = TARGETS_MS.get(row)
         print(f"{row:34s} " + " ".join(cells) + ("" if target is None else f" {'<= ' + str(int(target)):>8s}"))
+
+
+def variant_name(pairs: list[str]) -> str:
+    return "variant " + " ".join(pairs)
+
+
+def variant_model(base, args):
+    """An untrained GraspCLIP like ``base`` (or the preset's) with the ``--variant`` fields changed:
+    latency does not depend on the weights' values, only on the shapes."""
+    import json
+    import math
+    from dataclasses import replace
+
+    from graspclip.models import GraspCLIP, ModelConfig
+    from graspclip.models.config import STRIDE_FAG
+
+    changes = {}
+    for pair in args.variant:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise SystemExit(f"--variant {pair!r}: expected FIELD=JSON, e.g. decoder_dims=[16]")
+        changes[key] = json.loads(value)
+    config = base.config if base is not None else ModelConfig.from_preset(args.preset, encoder=args.encoder)
+    size = changes.pop("input_size", config.input_size)
+    upsample = changes.get("decoder_upsample", config.decoder_upsample)
+    config = replace(config, map_size=config.input_size // STRIDE_FAG * math.prod(upsample), **changes)
+    return GraspCLIP(config if size == config.input_size else config.resized(size)).eval()
 
 
 @contextlib.contextmanager

@@ -95,6 +95,19 @@ def test_init_at_another_input_size_keeps_the_weights_and_never_shares_cached_fe
     assert encoder_identity(larger) != encoder_identity(start)  # the cache keys on the input size
 
 
+def test_a_fresh_model_takes_another_decoder_and_its_maps_follow_the_upsampling():
+    from graspclip.models.decoder import DecoderBlock
+    from graspclip.train import TrainConfig, build_model
+
+    one = build_model(TrainConfig(model_options={"decoder_dims": [16], "decoder_upsample": [1]}))
+    assert len([m for m in one.decoder.modules() if isinstance(m, DecoderBlock)]) == 1
+    assert (one.config.decoder_dims, one.config.map_size) == ((16,), one.config.input_size // 2)
+    up = build_model(TrainConfig(model_options={"decoder_dims": [16, 8], "decoder_upsample": [2, 1]}))
+    assert up.config.map_size == up.config.input_size and up.decoder.quality.in_channels == 8
+    with pytest.raises(GraspclipError, match="same, non-zero length"):
+        build_model(TrainConfig(model_options={"decoder_dims": [16]}))  # the preset's upsampling has three
+
+
 def test_cli_options_layer_over_config_file_and_saved_run(tmp_path):
     from graspclip.commands.train import build_config
 

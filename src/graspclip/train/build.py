@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import torch
@@ -58,7 +59,7 @@ def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
 def build_model(cfg: TrainConfig) -> nn.Module:
     """GraspCLIP from the config's preset / encoder / fusion, or the ``init`` model to fine-tune."""
     from ..models import GraspCLIP, ModelConfig
-    from ..models.config import DEFAULT_PRESET
+    from ..models.config import DEFAULT_PRESET, PRESETS, STRIDE_FAG
 
     asked = {k: getattr(cfg, k) for k in ("preset", "encoder", "encoder_options", "fusion")
              if getattr(cfg, k) is not None}
@@ -80,6 +81,9 @@ def build_model(cfg: TrainConfig) -> nn.Module:
     preset = asked.pop("preset", DEFAULT_PRESET)
     options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's
     input_size = options.pop("input_size", None)
+    if "decoder_upsample" in options:  # the maps follow the decoder's upsampling
+        base = PRESETS[preset] if preset in PRESETS else {}
+        options["map_size"] = base.get("input_size", 0) // STRIDE_FAG * math.prod(options["decoder_upsample"])
     config = ModelConfig.from_preset(preset, **asked, **options)
     return GraspCLIP(config if input_size is None else config.resized(input_size))
 

@@ -62,6 +62,8 @@ LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup
 MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight", "object_weight",
                  "category_weight", "category_level", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid",
                  "decoding", "input_size")
+# ModelConfig fields a run may set only on a fresh model (no --init): they set trained weights' shapes.
+FRESH_MODEL_OPTIONS = ("decoder_dims", "decoder_upsample")
 BOOL_MODEL_OPTIONS = ("ground_skip", "mid_fag", "tune_high", "tune_mid")
 INT_MODEL_OPTIONS = ("input_size",)  # positive integers (ModelConfig checks the multiple of its stride)
 STRING_MODEL_OPTIONS = ("category_level",)  # ModelConfig checks the choices when the run builds its model
@@ -103,7 +105,8 @@ class TrainConfig:
                                             help="grounding per stage, e.g. cog fag (the model's default), cog cog, fag")
     model_options: dict | None = _model(None, flag="--model-option",
                                         help=f"loss or input option of the model ({', '.join(MODEL_OPTIONS)}), e.g. "
-                                             "angle_label_sigma=2, target_weight=1 or input_size=320 "
+                                             "angle_label_sigma=2, target_weight=1 or input_size=320; for a fresh "
+                                             f"model also {', '.join(FRESH_MODEL_OPTIONS)}, e.g. decoder_dims=[16] "
                                              "(repeatable; docs/training.md)")
     init: str | None = _model(None, metavar="MODEL", help="fine-tune a saved model directory")
     reinit: tuple[str, ...] | None = _model(None, metavar="MODULE",
@@ -199,10 +202,19 @@ class TrainConfig:
                 fail(f"--val-data {self.val_data} is not a dataset (no {MANIFEST})")
         if self.lr_schedule == "cosine" and not (self.schedule_steps and self.schedule_steps > 0):
             fail("lr_schedule cosine needs schedule_steps (--schedule-steps N), the length of the decay")
-        unknown = sorted(set(self.model_options or {}) - set(MODEL_OPTIONS))
+        settable = (*MODEL_OPTIONS, *FRESH_MODEL_OPTIONS)
+        unknown = sorted(set(self.model_options or {}) - set(settable))
         if unknown:
-            fail(f"model_options {unknown} cannot be set by a run; choose from {', '.join(MODEL_OPTIONS)}")
+            fail(f"model_options {unknown} cannot be set by a run; choose from {', '.join(settable)}")
         for name, value in (self.model_options or {}).items():
+            if name in FRESH_MODEL_OPTIONS:
+                if self.init:
+                    fail(f"model option {name} sets the shapes of trained weights, so only a fresh model takes it; "
+                         f"leave it out with --init {self.init}")
+                if not (isinstance(value, list) and value
+                        and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value)):
+                    fail(f"model option {name} must be a list of positive integers, e.g. {name}=[16], got {value!r}")
+                continue
             if name == "decoding":
                 if value not in DECODING_CHOICES:
                     fail(f"model option decoding must be one of {', '.join(DECODING_CHOICES)}, got {value!r}")
