@@ -130,11 +130,9 @@ def variant_model(base, args):
     """An untrained GraspCLIP like ``base`` (or the preset's) with the ``--variant`` fields changed:
     latency does not depend on the weights' values, only on the shapes."""
     import json
-    import math
     from dataclasses import replace
 
     from graspclip.models import GraspCLIP, ModelConfig
-    from graspclip.models.config import STRIDE_FAG
 
     changes = {}
     for pair in args.variant:
@@ -144,8 +142,10 @@ def variant_model(base, args):
         changes[key] = json.loads(value)
     config = base.config if base is not None else ModelConfig.from_preset(args.preset, encoder=args.encoder)
     size = changes.pop("input_size", config.input_size)
-    upsample = changes.get("decoder_upsample", config.decoder_upsample)
-    config = replace(config, map_size=config.input_size // STRIDE_FAG * math.prod(upsample), **changes)
+    dims, upsample = changes.pop("decoder_dims", None), changes.pop("decoder_upsample", None)
+    config = replace(config, **changes)
+    if dims is not None or upsample is not None:
+        config = config.with_decoder(dims or config.decoder_dims, upsample or config.decoder_upsample)
     return GraspCLIP(config if size == config.input_size else config.resized(size)).eval()
 
 

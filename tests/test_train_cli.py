@@ -108,6 +108,25 @@ def test_a_fresh_model_takes_another_decoder_and_its_maps_follow_the_upsampling(
         build_model(TrainConfig(model_options={"decoder_dims": [16]}))  # the preset's upsampling has three
 
 
+def test_init_with_a_new_decoder_keeps_the_fusion_and_trains_the_decoder_afresh(tmp_path, tiny_loading):
+    from graspclip.models.decoder import DecoderBlock
+    from graspclip.train import TrainConfig, build_model
+
+    trained = tiny_model(seed=3, cls=GraspCLIP)
+    trained.save_pretrained(tmp_path / "model")
+    start = build_model(TrainConfig(init=str(tmp_path / "model"), reinit=("decoder",),
+                                    model_options={"decoder_dims": [8], "decoder_upsample": [2]}))
+    assert len([m for m in start.decoder.modules() if isinstance(m, DecoderBlock)]) == 1
+    assert start.config.map_size == start.config.input_size  # stride 2, upsampled x2
+    old = trained.trainable_state_dict()
+    kept = {k: v for k, v in start.trainable_state_dict().items() if not k.startswith("decoder.")}
+    assert kept and all(torch.equal(v, old[k]) for k, v in kept.items())
+    maps = start.forward_features(start.encode_visual(torch.rand(1, 3, start.config.input_size,
+                                                                 start.config.input_size)),
+                                  start.encode_text(["use the mug to pour water"]))
+    assert maps["quality"].shape[-1] == start.config.map_size
+
+
 def test_cli_options_layer_over_config_file_and_saved_run(tmp_path):
     from graspclip.commands.train import build_config
 

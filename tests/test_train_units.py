@@ -185,7 +185,7 @@ def test_lr_schedules():
     (dict(model_options={"input_size": 320.0}), "input_size must be a positive integer"),
     (dict(model_options={"decoder_dims": 16}), "decoder_dims must be a list of positive integers"),
     (dict(model_options={"decoder_upsample": [1, 0]}), "decoder_upsample must be a list of positive integers"),
-    (dict(model_options={"decoder_dims": [16]}, init="M"), "only a fresh model takes it"),
+    (dict(model_options={"decoder_dims": [16]}, init="M"), "needs --reinit decoder"),
     (dict(warmup_steps=-3), "warmup_steps"),
 ])
 def test_config_rejects_bad_schedules_and_model_options(options, message, tmp_path):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Sequence
 
 from ..errors import GraspclipError
 from ..maps import DEFAULT_JAW_HEIGHT_PX, MAX_WIDTH_PX, PEAK_MIN_DISTANCE_PX, GraspMapCodec
@@ -109,6 +110,12 @@ class ModelConfig:
         return replace(self, input_size=input_size,
                        map_size=input_size // STRIDE_FAG * math.prod(self.decoder_upsample),
                        codec=self.codec_obj.rescaled(ratio).to_dict())  # validated again by __post_init__
+
+    def with_decoder(self, dims: Sequence[int], upsample: Sequence[int]) -> "ModelConfig":
+        """The same network with decoder blocks of these widths and upsampling factors; the maps
+        follow (input / STRIDE_FAG x the product of the factors)."""
+        return replace(self, decoder_dims=tuple(dims), decoder_upsample=tuple(upsample),
+                       map_size=self.input_size // STRIDE_FAG * math.prod(upsample))
 
     @property
     def codec_obj(self) -> GraspMapCodec:

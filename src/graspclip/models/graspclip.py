@@ -90,8 +90,7 @@ class GraspCLIP(nn.Module):
         self.fusion = fusion(config, self.encoder)
         self.mid_stage = self.encoder.tuned_stage("mid") if config.tune_mid else None
         self.high_stage = self.encoder.tuned_stage("high") if config.tune_high else None
-        self.decoder = GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
-                                    self.codec.num_bins, target_head=config.target_weight > 0)
+        self.decoder = self._new_decoder(config)
         label_kernel = circular_label_kernel(self.codec.num_bins, config.angle_label_sigma)
         self.register_buffer("label_kernel", label_kernel, persistent=False)
         self._text_cache: OrderedDict[tuple[bool, str], TextFeatures] = OrderedDict()
@@ -134,6 +133,19 @@ class GraspCLIP(nn.Module):
             self.mid_stage = self.encoder.tuned_stage("mid").to(self.device)
         kernel = circular_label_kernel(self.codec.num_bins, self.config.angle_label_sigma)
         self.label_kernel = None if kernel is None else kernel.to(self.device)
+        return self
+
+    @staticmethod
+    def _new_decoder(config: ModelConfig) -> GraspDecoder:
+        return GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
+                            config.codec_obj.num_bins, target_head=config.target_weight > 0)
+
+    def replace_decoder(self, dims: Sequence[int], upsample: Sequence[int]) -> "GraspCLIP":
+        """A new, untrained decoder of these block widths and upsampling factors (the maps follow);
+        the rest of the model keeps its weights. For fine-tuning a trained fusion under a smaller decoder."""
+        self.config = self.config.with_decoder(dims, upsample)
+        self.decoder = self._new_decoder(self.config).to(self.device)
+        self._model_token = object()  # encodings prepared for the old network are not this one's
         return self
 
     def trainable_parameters(self) -> list[nn.Parameter]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import torch
@@ -13,7 +12,7 @@ from ..fileio import write_json_atomic
 from ..errors import GraspclipError
 from ..evaluate import EVAL_SEED
 from .checkpoint import fresh_directory, replace_directory
-from .config import TrainConfig
+from .config import FRESH_MODEL_OPTIONS, TrainConfig
 from .sampler import MixedDataset
 
 TRAINING_INFO_FILE = "training.json"  # written beside a saved model: which step, which validation
@@ -59,7 +58,7 @@ def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
 def build_model(cfg: TrainConfig) -> nn.Module:
     """GraspCLIP from the config's preset / encoder / fusion, or the ``init`` model to fine-tune."""
     from ..models import GraspCLIP, ModelConfig
-    from ..models.config import DEFAULT_PRESET, PRESETS, STRIDE_FAG
+    from ..models.config import DEFAULT_PRESET
 
     asked = {k: getattr(cfg, k) for k in ("preset", "encoder", "encoder_options", "fusion")
              if getattr(cfg, k) is not None}
@@ -73,18 +72,24 @@ def build_model(cfg: TrainConfig) -> nn.Module:
         if clash:
             raise GraspclipError(f"--init {cfg.init} was trained with other settings: {', '.join(clash)}; "
                                  "leave these options out to fine-tune it as it is")
-        if cfg.model_options:
-            model.set_training_options(**cfg.model_options)
+        options = dict(cfg.model_options or {})
+        shape = {k: options.pop(k) for k in FRESH_MODEL_OPTIONS if k in options}
+        if options:
+            model.set_training_options(**options)
+        if shape:  # TrainConfig.validate: only with --reinit decoder
+            model.replace_decoder(shape.get("decoder_dims", model.config.decoder_dims),
+                                  shape.get("decoder_upsample", model.config.decoder_upsample))
         if cfg.reinit:
             reinitialise(model, cfg.reinit)
         return model
     preset = asked.pop("preset", DEFAULT_PRESET)
     options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's
     input_size = options.pop("input_size", None)
-    if "decoder_upsample" in options:  # the maps follow the decoder's upsampling
-        base = PRESETS[preset] if preset in PRESETS else {}
-        options["map_size"] = base.get("input_size", 0) // STRIDE_FAG * math.prod(options["decoder_upsample"])
+    shape = {k: options.pop(k) for k in FRESH_MODEL_OPTIONS if k in options}
     config = ModelConfig.from_preset(preset, **asked, **options)
+    if shape:
+        config = config.with_decoder(shape.get("decoder_dims", config.decoder_dims),
+                                     shape.get("decoder_upsample", config.decoder_upsample))
     return GraspCLIP(config if input_size is None else config.resized(input_size))
 
 

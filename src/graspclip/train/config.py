@@ -62,7 +62,8 @@ LRSchedule = Literal["constant", "cosine"]  # cosine: linear warm-up over warmup
 MODEL_OPTIONS = ("beta", "gamma", "angle_pos_weight", "angle_label_sigma", "target_weight", "object_weight",
                  "category_weight", "category_level", "rank_weight", "ground_skip", "mid_fag", "tune_high", "tune_mid",
                  "decoding", "input_size")
-# ModelConfig fields a run may set only on a fresh model (no --init): they set trained weights' shapes.
+# ModelConfig fields that set trained weights' shapes: a fresh model takes them, an --init model only
+# with --reinit decoder (a new decoder of that shape, trained afresh under the init's fusion).
 FRESH_MODEL_OPTIONS = ("decoder_dims", "decoder_upsample")
 BOOL_MODEL_OPTIONS = ("ground_skip", "mid_fag", "tune_high", "tune_mid")
 INT_MODEL_OPTIONS = ("input_size",)  # positive integers (ModelConfig checks the multiple of its stride)
@@ -106,7 +107,7 @@ class TrainConfig:
     model_options: dict | None = _model(None, flag="--model-option",
                                         help=f"loss or input option of the model ({', '.join(MODEL_OPTIONS)}), e.g. "
                                              "angle_label_sigma=2, target_weight=1 or input_size=320; for a fresh "
-                                             f"model also {', '.join(FRESH_MODEL_OPTIONS)}, e.g. decoder_dims=[16] "
+                                             f"model (or --init with --reinit decoder) also {', '.join(FRESH_MODEL_OPTIONS)}, e.g. decoder_dims=[16] "
                                              "(repeatable; docs/training.md)")
     init: str | None = _model(None, metavar="MODEL", help="fine-tune a saved model directory")
     reinit: tuple[str, ...] | None = _model(None, metavar="MODULE",
@@ -208,9 +209,9 @@ class TrainConfig:
             fail(f"model_options {unknown} cannot be set by a run; choose from {', '.join(settable)}")
         for name, value in (self.model_options or {}).items():
             if name in FRESH_MODEL_OPTIONS:
-                if self.init:
-                    fail(f"model option {name} sets the shapes of trained weights, so only a fresh model takes it; "
-                         f"leave it out with --init {self.init}")
+                if self.init and "decoder" not in (self.reinit or ()):
+                    fail(f"model option {name} sets the shapes of the decoder's weights: with --init {self.init} "
+                         "it needs --reinit decoder (a new decoder, trained afresh), or leave it out")
                 if not (isinstance(value, list) and value
                         and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value)):
                     fail(f"model option {name} must be a list of positive integers, e.g. {name}=[16], got {value!r}")
