@@ -127,6 +127,26 @@ def test_init_with_a_new_decoder_keeps_the_fusion_and_trains_the_decoder_afresh(
     assert maps["quality"].shape[-1] == start.config.map_size
 
 
+def test_a_new_decoder_trains_alone_under_a_frozen_fusion(ref, tmp_path, tiny_loading, capsys):
+    from safetensors.torch import load_file
+
+    trained = tiny_model(seed=3, cls=GraspCLIP)
+    trained.save_pretrained(tmp_path / "model")
+    run_dir = tmp_path / "run"
+    argv = ["train", "--data", str(ref), "--split", "scene", "--out", str(run_dir), "--steps", "3",
+            "--batch-size", "2", "--no-eval", "--no-progress", "--cache", str(tmp_path / "cache"),
+            "--init", str(tmp_path / "model"), "--reinit", "decoder", "--freeze", "fusion",
+            "--model-option", "decoder_dims=[8]", "--model-option", "decoder_upsample=[1]", "--lr", "1e-2"]
+    assert main(argv) == 0, capsys.readouterr().err
+    old, new = trained.trainable_state_dict(), load_file(str(run_dir / "final" / "model.safetensors"))
+    fusion = [k for k in new if k.startswith("fusion.")]
+    assert fusion and all(torch.equal(new[k], old[k]) for k in fusion)  # kept exactly
+    assert json.loads((run_dir / "final" / "config.json").read_text())["decoder_dims"] == [8]
+    assert main(argv[:-2] + ["--freeze", "decoder"]) == 1  # another experiment, and both names the decoder
+    assert main(["train", "--data", str(ref), "--out", str(tmp_path / "r2"), "--freeze", "fusion"]) == 1
+    assert "--freeze keeps modules of an --init model" in capsys.readouterr().err
+
+
 def test_cli_options_layer_over_config_file_and_saved_run(tmp_path):
     from graspclip.commands.train import build_config
 

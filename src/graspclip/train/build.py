@@ -28,25 +28,37 @@ def reinitialise(model: nn.Module, names: tuple[str, ...]) -> None:
     """Fresh weights (from the current RNG) for each named submodule: every layer's own
     ``reset_parameters``, children before their parents, so a parent's own rule (FAG's gates at 0,
     a zero-initialised gate) has the last word."""
-    trained = {id(p) for p in trainable_parameters(model)}
     for name in names:
-        try:
-            module = model.get_submodule(name)
-        except AttributeError:
-            raise GraspclipError(f"--reinit {name}: the model has no such module (e.g. fusion.fine.grounding; "
-                                 "see `print(model)`)") from None
-        params = list(module.parameters())
-        if not params or any(id(p) not in trained for p in params):
-            raise GraspclipError(f"--reinit {name}: not a module this model trains (the encoders are frozen)")
+        module = trained_submodule(model, name, "--reinit")
         for sub in reversed(list(module.modules())):
             if hasattr(sub, "reset_parameters"):
                 sub.reset_parameters()
 
 
+def freeze(model: nn.Module, names: tuple[str, ...]) -> None:
+    """No gradient for each named submodule: the optimizer leaves it out, and the backward pass
+    stops below the first module that trains."""
+    for name in names:
+        trained_submodule(model, name, "--freeze").requires_grad_(False)
+
+
+def trained_submodule(model: nn.Module, name: str, flag: str) -> nn.Module:
+    trained = {id(p) for p in trainable_parameters(model)}
+    try:
+        module = model.get_submodule(name)
+    except AttributeError:
+        raise GraspclipError(f"{flag} {name}: the model has no such module (e.g. fusion.fine.grounding; "
+                             "see `print(model)`)") from None
+    params = list(module.parameters())
+    if not params or any(id(p) not in trained for p in params):
+        raise GraspclipError(f"{flag} {name}: not a module this model trains (the encoders are frozen)")
+    return module
+
+
 def make_optimizer(cfg: TrainConfig, model: nn.Module) -> torch.optim.Optimizer:
     """Adam or AdamW (``cfg.optimizer``) over the trainable parameters; with ``reinit_lr_scale`` the
     --reinit modules' parameters form a second group whose ``lr_scale`` the schedule multiplies in."""
-    params = trainable_parameters(model)
+    params = [p for p in trainable_parameters(model) if p.requires_grad]  # not the --freeze modules
     fresh = {id(p) for name in (cfg.reinit or ()) for p in model.get_submodule(name).parameters()}
     groups = [{"params": [p for p in params if id(p) not in fresh], "lr_scale": 1.0}]
     if fresh:
@@ -81,6 +93,8 @@ def build_model(cfg: TrainConfig) -> nn.Module:
                                   shape.get("decoder_upsample", model.config.decoder_upsample))
         if cfg.reinit:
             reinitialise(model, cfg.reinit)
+        if cfg.freeze:
+            freeze(model, cfg.freeze)
         return model
     preset = asked.pop("preset", DEFAULT_PRESET)
     options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's

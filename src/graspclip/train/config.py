@@ -113,6 +113,10 @@ class TrainConfig:
     reinit: tuple[str, ...] | None = _model(None, metavar="MODULE",
                                             help="submodules of the --init model to train afresh (new weights "
                                                  "under --seed), e.g. fusion.fine.grounding")
+    freeze: tuple[str, ...] | None = _model(None, metavar="MODULE",
+                                            help="submodules of the --init model to keep as they are (no gradient, "
+                                                 "not in the optimizer), e.g. fusion high_stage mid_stage: a "
+                                                 "--reinit decoder then trains alone, at a fraction of a step's cost")
     mix_data: str | None = _data(None, metavar="DIR",
                                  help="a second (generated) dataset whose training samples are mixed into every epoch")
     mix_split: str = _data(DEFAULT_MIX_SPLIT, metavar="NAME", help="the --mix-data split whose train side is mixed in")
@@ -160,6 +164,8 @@ class TrainConfig:
             self.fusion = tuple(self.fusion)
         if self.reinit is not None:
             self.reinit = tuple(self.reinit)
+        if self.freeze is not None:
+            self.freeze = tuple(self.freeze)
 
     # ---- checks ---------------------------------------------------------------------------
     def validate(self, need_data: bool = True) -> "TrainConfig":
@@ -238,6 +244,11 @@ class TrainConfig:
             fail(f"lr must be > 0, got {self.lr!r}")
         if self.reinit and not self.init:
             fail("--reinit names modules of an --init model; a run without --init trains every module afresh")
+        if self.freeze and not self.init:
+            fail("--freeze keeps modules of an --init model as they are; a fresh model's are untrained")
+        both = sorted(set(self.freeze or ()) & set(self.reinit or ()))
+        if both:
+            fail(f"--freeze and --reinit both name {', '.join(both)}: a module is either trained afresh or kept")
         if self.reinit_lr_scale != 1.0 and not self.reinit:
             fail("--reinit-lr-scale sets the rate of the --reinit modules; name them with --reinit")
         if not self.reinit_lr_scale > 0:
