@@ -7,6 +7,7 @@
     python benchmarks/bench_predict.py --model DIR --second-look   # also predict with DIR's second look
     python benchmarks/bench_predict.py --model DIR --variant decoder_dims=[16] decoder_upsample=[1]
                                                        # DIR beside an untrained copy of it with another decoder
+                                                       # (--variant again for another copy)
 
 Rows: ``predict`` = one image + one instruction end to end (preprocess, both encoders, fusion,
 decoder, decoding; the text cache is cleared before every call so the instruction is encoded
@@ -65,9 +66,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", nargs="+", help="save_pretrained directories (default: a fresh model); "
                         "several are timed in turns, call by call, so machine load hits them alike")
-    parser.add_argument("--variant", nargs="+", metavar="FIELD=JSON",
+    parser.add_argument("--variant", nargs="+", action="append", metavar="FIELD=JSON",
                         help="also time an untrained model with the first --model's config (or the preset's) and "
-                             "these ModelConfig fields changed, e.g. decoder_dims=[16] decoder_upsample=[1]")
+                             "these ModelConfig fields changed, e.g. decoder_dims=[16] decoder_upsample=[1] "
+                             "(repeatable: one model each)")
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--encoder", default="offline")
     parser.add_argument("--image-size", default="640x480", help="WxH of the test image")
@@ -85,8 +87,9 @@ def main() -> None:
         models = {path: GraspCLIP.from_pretrained(path) for path in args.model}
     else:  # latency does not depend on the weights' values
         models = {"fresh": GraspCLIP(ModelConfig.from_preset(args.preset, encoder=args.encoder)).eval()}
-    if args.variant:
-        models[variant_name(args.variant)] = variant_model(next(iter(models.values()), None), args)
+    base = next(iter(models.values()), None)
+    for pairs in args.variant or []:
+        models[variant_name(pairs)] = variant_model(base, pairs, args)
     w, h = (int(v) for v in args.image_size.lower().split("x"))
     image = np.random.default_rng(0).integers(0, 256, (h, w, 3), dtype=np.uint8)
 
@@ -105,12 +108,12 @@ def main() -> None:
     print(f"machine: {platform.platform()} | {platform.processor() or platform.machine()} | "
           f"{os.cpu_count()} CPUs | torch {torch.__version__}, {torch.get_num_threads()} threads | "
           f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    for name, model in models.items():
+    for i, (name, model) in enumerate(models.items(), 1):
         cfg = model.config
-        print(f"model {name}: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, "
-              f"input {cfg.input_size} px, maps {cfg.map_size} px")
+        print(f"model #{i} {name}: preset {cfg.preset}, encoder {cfg.encoder}, fusion {cfg.fusion}, "
+              f"input {cfg.input_size} px, maps {cfg.map_size} px, decoder {list(cfg.decoder_dims)} x {list(cfg.decoder_upsample)}")
     print(f"image {w}x{h}; {args.repeats} repeats after {WARMUP} warm-up; median ms (p90 ms) per model")
-    print(f"{'':34s} " + " ".join(f"{name[-24:]:>24s}" for name in models) + f" {'target':>8s}")
+    print(f"{'':34s} " + " ".join(f"{'#' + str(i):>24s}" for i in range(1, len(models) + 1)) + f" {'target':>8s}")
     for row in next(iter(results.values())):
         cells = []
         for name in models:
@@ -126,7 +129,7 @@ def variant_name(pairs: list[str]) -> str:
     return "variant " + " ".join(pairs)
 
 
-def variant_model(base, args):
+def variant_model(base, pairs: list[str], args):
     """An untrained GraspCLIP like ``base`` (or the preset's) with the ``--variant`` fields changed:
     latency does not depend on the weights' values, only on the shapes."""
     import json
@@ -135,7 +138,7 @@ def variant_model(base, args):
     from graspclip.models import GraspCLIP, ModelConfig
 
     changes = {}
-    for pair in args.variant:
+    for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep:
             raise SystemExit(f"--variant {pair!r}: expected FIELD=JSON, e.g. decoder_dims=[16]")
