@@ -7,6 +7,7 @@
 #   OUT=/tmp/out bash scripts/gpu_train.sh                       # on the device machine ($OUT comes back)
 #   OUT=/tmp/out SCENES=8 VAL_SCENES=4 STEPS=4 LIST_LIMIT=20 bash scripts/gpu_train.sh   # a toy run, to test it on CPU
 #   OUT=/tmp/out INIT=none bash scripts/gpu_train.sh             # from scratch with the shipped model's options
+#   OUT=/tmp/out INIT=none DECODER=one bash scripts/gpu_train.sh # the same with one decoder block (the 30 ms target)
 #
 # INIT=none trains the shipped architecture and losses from scratch under AdamW, where FAG takes part from
 # the start: every shipped model had it switched off by torch's Adam (docs/training.md, Study 22), and at
@@ -31,6 +32,15 @@ if [ "$INIT" = none ]; then  # the options src/graspclip/assets/model/config.jso
          --model-option rank_weight=0.6 --model-option angle_label_sigma=2 --model-option target_weight=1)
 else
   START=(--init "$INIT" --model-option decoding=preset)
+fi
+# DECODER=one: a single decoder block (from scratch only; docs/training.md, Studies 24-25: non-inferior to
+# three from scratch, 22.9 against 30.6 ms for a new instruction; under a trained fusion it does not learn the angle).
+DECODER=${DECODER:-preset}
+if [ "$DECODER" = one ]; then
+  [ "$INIT" = none ] || { echo "DECODER=one needs INIT=none: a new decoder under a trained fusion does not learn the angle (Study 25b)" >&2; exit 2; }
+  START+=(--model-option 'decoder_dims=[16]' --model-option 'decoder_upsample=[1]')
+elif [ "$DECODER" != preset ]; then
+  echo "DECODER must be preset or one, got $DECODER" >&2; exit 2
 fi
 TIME_LIMIT=${TIME_LIMIT:-330}
 RERANK_SCENES=${RERANK_SCENES:-600}  # the second look's lists (seed 8), as scripts/train_shipped_model.sh step 11

@@ -2,9 +2,9 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
-from graspclip.grasp import Grasp, angle_difference, normalize_angle
+from graspclip.grasp import PIXEL_IOU_SUPERSAMPLE, Grasp, angle_difference, normalize_angle
 from graspclip.viz import draw_grasp
 
 coords = st.floats(min_value=20, max_value=300, allow_nan=False)
@@ -49,11 +49,15 @@ big = st.floats(min_value=20, max_value=80, allow_nan=False)
 
 @given(st.floats(60, 200), st.floats(60, 200), angles, big, big, st.floats(-15, 15), st.floats(-15, 15),
        st.floats(-0.5, 0.5))
+@example(60.46875, 60.625, 0.78515625, 20.0, 20.0, -0.4375, 0.0, 0.0)  # 0.025 apart: above the old fixed 0.02
 @settings(max_examples=80, deadline=None)
 def test_exact_and_pixel_iou_agree_for_large_grasps(x, y, t, w, h, dx, dy, dt):
     a = Grasp(x, y, t, w, h)
     b = Grasp(x + dx, y + dy, t + dt, w, h)
-    assert abs(a.iou(b) - a.pixel_iou(b, (260, 260))) < 0.02
+    # Sampling each pixel on an s x s grid misplaces each edge by up to 1 / (2 s) px: each mask's area is
+    # off by up to perimeter / (2 s) and the IoU by about twice that share of the area (two masks).
+    tolerance = 2 * (w + h) / (PIXEL_IOU_SUPERSAMPLE * w * h)
+    assert abs(a.iou(b) - a.pixel_iou(b, (260, 260))) < tolerance
 
 
 def test_one_x_mask_counts_pixel_centres():

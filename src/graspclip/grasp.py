@@ -137,7 +137,8 @@ class Grasp:
 
         Only the parts inside the image count. ``supersample=1`` is GR-ConvNet's rasterisation; at
         1x two 20-px squares 1.25 px apart already differ from the exact IoU by 0.05, so by
-        default each pixel is sampled on a 4 x 4 grid, which keeps the two within 0.02.
+        default each pixel is sampled on a 4 x 4 grid, which keeps the two within about
+        perimeter / (4 x area): 0.05 for 20-px squares (0.025 seen), 0.0125 for 80-px ones.
         """
         h, w = shape
         pts = np.vstack([self.corners, other.corners])
