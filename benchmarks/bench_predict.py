@@ -145,10 +145,10 @@ def variant_model(base, pairs: list[str], args):
         changes[key] = json.loads(value)
     config = base.config if base is not None else ModelConfig.from_preset(args.preset, encoder=args.encoder)
     size = changes.pop("input_size", config.input_size)
-    dims, upsample = changes.pop("decoder_dims", None), changes.pop("decoder_upsample", None)
+    shape = {k: changes.pop(k) for k in ("decoder_dims", "decoder_upsample") if k in changes}
     config = replace(config, **changes)
-    if dims is not None or upsample is not None:
-        config = config.with_decoder(dims or config.decoder_dims, upsample or config.decoder_upsample)
+    if shape:
+        config = config.with_decoder(**shape)  # the maps follow the decoder's upsampling
     return GraspCLIP(config if size == config.input_size else config.resized(size)).eval()
 
 

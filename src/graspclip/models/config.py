@@ -111,10 +111,13 @@ class ModelConfig:
                        map_size=input_size // STRIDE_FAG * math.prod(self.decoder_upsample),
                        codec=self.codec_obj.rescaled(ratio).to_dict())  # validated again by __post_init__
 
-    def with_decoder(self, dims: Sequence[int], upsample: Sequence[int]) -> "ModelConfig":
-        """The same network with decoder blocks of these widths and upsampling factors; the maps
-        follow (input / STRIDE_FAG x the product of the factors)."""
-        return replace(self, decoder_dims=tuple(dims), decoder_upsample=tuple(upsample),
+    def with_decoder(self, decoder_dims: Sequence[int] | None = None,
+                     decoder_upsample: Sequence[int] | None = None) -> "ModelConfig":
+        """The same network with decoder blocks of these widths and upsampling factors (None: as
+        now); the maps follow (input / STRIDE_FAG x the product of the factors)."""
+        dims = tuple(self.decoder_dims if decoder_dims is None else decoder_dims)
+        upsample = tuple(self.decoder_upsample if decoder_upsample is None else decoder_upsample)
+        return replace(self, decoder_dims=dims, decoder_upsample=upsample,
                        map_size=self.input_size // STRIDE_FAG * math.prod(upsample))
 
     @property

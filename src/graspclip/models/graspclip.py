@@ -140,10 +140,11 @@ class GraspCLIP(nn.Module):
         return GraspDecoder(config.stage_dims[1], config.decoder_dims, config.decoder_upsample,
                             config.codec_obj.num_bins, target_head=config.target_weight > 0)
 
-    def replace_decoder(self, dims: Sequence[int], upsample: Sequence[int]) -> "GraspCLIP":
-        """A new, untrained decoder of these block widths and upsampling factors (the maps follow);
+    def replace_decoder(self, decoder_dims: Sequence[int] | None = None,
+                        decoder_upsample: Sequence[int] | None = None) -> "GraspCLIP":
+        """A new, untrained decoder of these block widths and upsampling factors (``ModelConfig.with_decoder``);
         the rest of the model keeps its weights. For fine-tuning a trained fusion under a smaller decoder."""
-        self.config = self.config.with_decoder(dims, upsample)
+        self.config = self.config.with_decoder(decoder_dims, decoder_upsample)
         self.decoder = self._new_decoder(self.config).to(self.device)
         self._model_token = object()  # encodings prepared for the old network are not this one's
         return self

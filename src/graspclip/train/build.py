@@ -85,12 +85,11 @@ def build_model(cfg: TrainConfig) -> nn.Module:
             raise GraspclipError(f"--init {cfg.init} was trained with other settings: {', '.join(clash)}; "
                                  "leave these options out to fine-tune it as it is")
         options = dict(cfg.model_options or {})
-        shape = {k: options.pop(k) for k in FRESH_MODEL_OPTIONS if k in options}
+        shape = _pop_decoder_shape(options)
         if options:
             model.set_training_options(**options)
         if shape:  # TrainConfig.validate: only with --reinit decoder
-            model.replace_decoder(shape.get("decoder_dims", model.config.decoder_dims),
-                                  shape.get("decoder_upsample", model.config.decoder_upsample))
+            model.replace_decoder(**shape)
         if cfg.reinit:
             reinitialise(model, cfg.reinit)
         if cfg.freeze:
@@ -99,12 +98,16 @@ def build_model(cfg: TrainConfig) -> nn.Module:
     preset = asked.pop("preset", DEFAULT_PRESET)
     options = {k: v for k, v in (cfg.model_options or {}).items() if k != "decoding"}  # a fresh model has the preset's
     input_size = options.pop("input_size", None)
-    shape = {k: options.pop(k) for k in FRESH_MODEL_OPTIONS if k in options}
+    shape = _pop_decoder_shape(options)
     config = ModelConfig.from_preset(preset, **asked, **options)
     if shape:
-        config = config.with_decoder(shape.get("decoder_dims", config.decoder_dims),
-                                     shape.get("decoder_upsample", config.decoder_upsample))
+        config = config.with_decoder(**shape)
     return GraspCLIP(config if input_size is None else config.resized(input_size))
+
+
+def _pop_decoder_shape(options: dict) -> dict:
+    """The decoder-shape options (``FRESH_MODEL_OPTIONS``), taken out of a run's model options."""
+    return {k: options.pop(k) for k in FRESH_MODEL_OPTIONS if k in options}
 
 
 def open_dataset(cfg: TrainConfig, model: nn.Module, side: str) -> Dataset:
