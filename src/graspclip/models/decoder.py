@@ -85,11 +85,16 @@ class GraspDecoder(nn.Module):
         elif grasp_pixels is None:
             out["angle"] = self.angle(v_pred)
         else:
-            rows = v_pred.permute(0, 2, 3, 1)[grasp_pixels]
-            out["angle_rows"] = F.linear(rows, self.angle.weight.flatten(1), self.angle.bias)
+            out["angle_rows"] = self.angle_rows(v_pred, grasp_pixels)
+            out["v_pred"] = v_pred  # for a teacher's targets at other pixels (train.distill)
         if self.target is not None and (angle_map or grasp_pixels is not None):  # not for a prediction without maps
             out[TARGET_HEAD] = self.target(v_pred)
         return out
+
+
+    def angle_rows(self, v_pred: torch.Tensor, pixels: torch.Tensor) -> torch.Tensor:
+        """The angle logits (N, num_bins) at the ``pixels`` (B, h, w) bool of ``v_pred`` (B, C, h, w)."""
+        return F.linear(v_pred.permute(0, 2, 3, 1)[pixels], self.angle.weight.flatten(1), self.angle.bias)
 
 
 def circular_label_kernel(num_bins: int, sigma: float) -> torch.Tensor | None:

@@ -80,7 +80,7 @@ FINAL_DIR = "final"  # the model after the last step
 
 RUNTIME_FIELDS = frozenset({"out", "epochs", "steps", "validation", "val_data", "val_side", "eval_every", "eval_samples",
                             "log_every", "checkpoint_every", "num_workers", "cache", "use_cache", "device", "threads"})
-_PATH_FIELDS = ("data", "out", "init", "cache", "mix_data", "val_data")
+_PATH_FIELDS = ("data", "out", "init", "distill", "cache", "mix_data", "val_data")
 _SPLIT_HELP = f"{', '.join(SPLITS)}, or an imported dataset's own (image_wise, ...)"
 
 # The command line's sections (graspclip.commands.options builds `graspclip train`'s options from
@@ -117,6 +117,9 @@ class TrainConfig:
                                             help="submodules of the --init model to keep as they are (no gradient, "
                                                  "not in the optimizer), e.g. fusion high_stage mid_stage: a "
                                                  "--reinit decoder then trains alone, at a fraction of a step's cost")
+    distill: str | None = _model(None, metavar="MODEL",
+                                 help="a trained model whose output maps are a second target (its quality map "
+                                      "everywhere, its angles and widths where it sees grasps; train.distill)")
     mix_data: str | None = _data(None, metavar="DIR",
                                  help="a second (generated) dataset whose training samples are mixed into every epoch")
     mix_split: str = _data(DEFAULT_MIX_SPLIT, metavar="NAME", help="the --mix-data split whose train side is mixed in")
@@ -136,6 +139,7 @@ class TrainConfig:
                                   "(docs/training.md)")
     reinit_lr_scale: float = _optim(1.0, range=(0, INF), help="learning rate of the --reinit modules relative to "
                                     "--lr (a fresh block in a trained model may learn faster than the rest)")
+    distill_weight: float = _optim(1.0, range=(0, INF), help="weight of the --distill term beside the labels' loss")
     seed: int = _optim(0, help="every random stream of the run")
     augment: bool = _data(False, help="flip / rotate / shift / colour jitter")
     templates: TemplateSet = _data("train", help="instruction templates to train on")
@@ -251,6 +255,10 @@ class TrainConfig:
             fail(f"--freeze and --reinit both name {', '.join(both)}: a module is either trained afresh or kept")
         if self.reinit_lr_scale != 1.0 and not self.reinit:
             fail("--reinit-lr-scale sets the rate of the --reinit modules; name them with --reinit")
+        if self.distill_weight != 1.0 and not self.distill:
+            fail("--distill-weight weighs the --distill term; name the teacher with --distill MODEL")
+        if not self.distill_weight > 0:
+            fail(f"distill_weight must be > 0, got {self.distill_weight!r}")
         if not self.reinit_lr_scale > 0:
             fail(f"reinit_lr_scale must be > 0, got {self.reinit_lr_scale!r}")
         return self

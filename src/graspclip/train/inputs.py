@@ -1,7 +1,7 @@
 """What a run was trained from, by content: so a run moved to another machine (a fresh clone,
 other absolute paths) resumes, while a different dataset or init model under the same path does not.
 
-RUN/inputs.json maps each path option of the run (``data``, ``val_data``, ``mix_data``, ``init``)
+RUN/inputs.json maps each path option of the run (``data``, ``val_data``, ``mix_data``, ``init``, ``distill``)
 to the sha256 of what identifies it: a dataset's manifest.json (which lists every file's sha256),
 a model directory's config.json and model.safetensors.
 """
@@ -17,7 +17,7 @@ from ..fileio import write_json_atomic
 
 INPUTS_FILE = "inputs.json"
 DATASET_FIELDS = ("data", "val_data", "mix_data")
-MODEL_FIELDS = ("init",)
+MODEL_FIELDS = ("init", "distill")
 MODEL_FILES = ("config.json", "model.safetensors")
 
 

@@ -48,6 +48,7 @@ from .checkpoint import TrainState, find_checkpoint, load_checkpoint, save_check
 from .config import BEST_DIR, CONFIG_FILE, FINAL_DIR, SUMMARY_FILE, TrainConfig
 from .ddp import (DistInfo, any_rank, barrier, gather_tensor, init_distributed, mean_across_ranks,
                   shutdown_distributed, wrap_for_training)
+from .distill import Teacher
 from .logs import VAL_MODES, MetricsLog, progress_bar
 from .rng import PER_PROCESS, capture_rng, preserved_rng, restore_rng, seed_everything
 from .sampler import ResumableSampler
@@ -106,6 +107,7 @@ class _Session:
     state: TrainState
     resumed: int | None
     sparse: bool = False  # the model takes grasp_pixels (angle head at grasp pixels only)
+    teacher: Teacher | None = None  # --distill
     log: MetricsLog | None = None  # created at the first step, when the loss parts are known
     saved_at: int | None = None
     evaluated_at: int | None = None
@@ -192,7 +194,8 @@ class Trainer:
         state, resumed = self._resume(run_dir, model, optimizer, info)
         return _Session(info, run_dir, model, wrap_for_training(model, info), train_ds, eval_ds, sampler,
                         steps_per_epoch, cfg.total_steps(steps_per_epoch), optimizer, features, state, resumed,
-                        sparse=sparse_heads(model), saved_at=resumed, evaluated_at=resumed)
+                        sparse=sparse_heads(model), saved_at=resumed, evaluated_at=resumed,
+                        teacher=Teacher.load(cfg.distill, model, cfg.distill_weight) if cfg.distill else None)
 
     def _prepare_run_dir(self, run_dir: Path, info: DistInfo) -> None:
         """Refuse a run directory that holds another experiment; write (or refresh) config.json."""
@@ -277,7 +280,11 @@ class Trainer:
         grasp_pixels = targets["quality"][:, 0] > 0 if s.sparse else None
         for group in s.optimizer.param_groups:
             group["lr"] = self.config.lr * group.get("lr_scale", 1.0) * self.config.lr_factor(s.state.step)
-        total, parts = s.model.loss(s.net(visual, text, grasp_pixels), targets)
+        outputs = s.net(visual, text, grasp_pixels)
+        total, parts = s.model.loss(outputs, targets)
+        if s.teacher is not None:
+            distilled = s.teacher.loss(s.model, outputs, s.teacher.targets(visual, text, grasp_pixels))
+            total, parts = total + distilled, {**parts, "distill": distilled.detach()}
         loss = float(total.detach())
         if not math.isfinite(loss):
             raise GraspclipError(f"the loss is {loss} at step {s.state.step + 1}; the last checkpoint holds the "
