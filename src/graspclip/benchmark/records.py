@@ -37,6 +37,7 @@ RECORD_FORMAT = 1
 KEY_CHARS = 12  # hex digits of the key in names (48 bits; the content is checked as well)
 SESSIONS_FILE = "benchmark_sessions.json"  # in a run directory: what each training session took, and where
 CPU_INFO = Path("/proc/cpuinfo")
+SECONDS_DIGITS = 3  # recorded durations, to the millisecond: a tiny run's two steps can take under 0.05 s
 
 
 def settings_key(settings: dict, manifest: str) -> str:
@@ -153,4 +154,4 @@ def training_summary(run_dir: Path, network: str, trained_step: int | None) -> d
     starts, ends = [s["from_step"] for s in sessions], [0] + [s["to_step"] for s in sessions]
     timed = bool(sessions) and all(start <= end for start, end in zip(starts, ends))
     return {"network": network, "trained_step": trained_step,
-            "seconds": round(sum(s["seconds"] for s in sessions), 1) if timed else None, "sessions": sessions}
+            "seconds": round(sum(s["seconds"] for s in sessions), SECONDS_DIGITS) if timed else None, "sessions": sessions}

@@ -32,7 +32,8 @@ from .config import BenchmarkConfig
 from .defaults import SPLIT_LABELS
 from .layout import Layout, trained_step
 from .provenance import git_commit, manifest_sha256, record_invocation
-from .records import add_evaluation, add_training_session, hardware, now, read_record, settings_key, training_summary
+from .records import (SECONDS_DIGITS, add_evaluation, add_training_session, hardware, now, read_record, settings_key,
+                      training_summary)
 
 CLIP_ENCODER = "clip-rn50"  # the encoder with its own image-text similarity (no head to train)
 LOG_EVERY = 50  # training log rows (steps)
@@ -160,7 +161,7 @@ class Benchmark:
         self.log(f"training {net.name} on the {SPLIT_LABELS[split]} split to step {cfg.steps} in {run_dir}")
         result = Trainer(train_cfg, model=model, train_data=data, validate=False, progress=cfg.progress).run()
         add_training_session(run_dir, {"from_step": result.resumed_from or 0, "to_step": result.step,
-                                       "seconds": round(time.perf_counter() - t0, 1), "hardware": self.ran_on,
+                                       "seconds": round(time.perf_counter() - t0, SECONDS_DIGITS), "hardware": self.ran_on,
                                        "git_commit": self.commit, "finished": now()})
         if result.stopped:
             return False
@@ -227,7 +228,7 @@ class Benchmark:
         t0 = time.perf_counter()
         report = evaluate(predictor, self.test_dataset(method, model, split, templates), split, "test", templates,
                           max_samples=cfg.eval_limit, features=self.features(model), progress=cfg.progress)
-        evaluation = {"report": report.to_dict(), "seconds": round(time.perf_counter() - t0, 1),
+        evaluation = {"report": report.to_dict(), "seconds": round(time.perf_counter() - t0, SECONDS_DIGITS),
                       "hardware": self.ran_on, "git_commit": self.commit, "finished": now()}
         run_dir = self.layout.run_dir(method.network, split, self.run_key)
         training = training_summary(run_dir, method.network, trained_step(run_dir / FINAL_DIR))
