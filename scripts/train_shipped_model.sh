@@ -11,7 +11,9 @@
 # trainable copy of the encoder's /32 stages (tune_high) and a second dataset of 4500 scenes; phase 5
 # (Study 9) continues phase 4's best with a longer, lower cosine on the same mixture; phase 6 (Study 14)
 # continues phase 5's best on generator 1.1's labels with the rank term (rank_weight=0.6); phase 7 (Study
-# 16) puts the rank term on Study 10's model, which also tunes the encoder's /16 stages (tune_mid).
+# 16) puts the rank term on Study 10's model, which also tunes the encoder's /16 stages (tune_mid); phase 8
+# (Study 25b) trains a new one-block decoder alone under phase 7's frozen fusion; phase 9 (Study 27)
+# fine-tunes all of it with phase 7's model as the teacher (--distill), the shipped model since 2026-12-24.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -29,6 +31,7 @@ $G data generate --out data/fresh --scenes 200 --seed 2026 --workers 2 --no-prog
 $G data generate --out data/extra --scenes 4500 --seed 5 --workers 2 --no-progress  # more training scenes (phases 4-6)
 $G data generate --out data/val2 --scenes 200 --seed 3 --workers 2 --no-progress  # phase 6's decision
 $G data generate --out data/val4 --scenes 400 --seed 6 --workers 2 --no-progress  # phase 7's decision
+$G data generate --out data/val13 --scenes 400 --seed 16 --workers 2 --no-progress  # phase 9's decision
 # Phases 1 and 2 were trained on the labels of the generator before 2026-12-17's dense labels
 # (commit 8a431a4 makes that data: ten labels per instance; docs/training.md, Study 4). Their runs
 # record those datasets' content hashes, so on today's data a finished phase is kept as it is, and
@@ -73,21 +76,33 @@ train_phase training/study16-rank-mid --init training/study10-mid-lr/best --step
    --lr-schedule cosine --schedule-steps 1500 --warmup-steps 100 --seed 7 --model-option tune_high=true \
    --model-option tune_mid=true --model-option rank_weight=0.6 --mix-data data/extra --mix-ratio 0.75 \
    --eval-samples 600 --threads 2 --checkpoint-every 100 --log-every 10
-# 9. Ship phase 7's best validation checkpoint (step 1500), decided on data/val4's scene train side:
-#    paired +2.7 points [+1.4, +4.0] over phase 6's best, wrong objects -3.0 (docs/training.md, Study 16).
+# 9. Phase 8 (Study 25b): phase 7's best with a new one-block decoder (the 30 ms target), trained alone
+#    under the frozen fusion and tuned stages: cosine 3e-4 -> 0 over 4000 steps, seed 25, one thread.
+train_phase training/study25b-dec1-alone --init training/study16-rank-mid/best --reinit decoder \
+   --freeze fusion high_stage mid_stage --model-option decoder_dims=[16] --model-option decoder_upsample=[1] \
+   --mix-data data/extra --mix-ratio 0.75 --lr 3e-4 --lr-schedule cosine --schedule-steps 4000 --warmup-steps 100 \
+   --steps 4000 --seed 25 --eval-every 1000 --log-every 50 --threads 1
+# 10. Phase 9 (Study 27): phase 8's final, everything trained, phase 7's best as the teacher: cosine
+#     5e-5 -> 0 over 4000 steps, seed 27, two threads.
+train_phase training/study27-distill --init training/study25b-dec1-alone/final --distill training/study16-rank-mid/best \
+   --mix-data data/extra --mix-ratio 0.75 --lr 5e-5 --lr-schedule cosine --schedule-steps 4000 --warmup-steps 100 \
+   --steps 4000 --seed 27 --log-every 50
+# 11. Ship phase 9's best validation checkpoint (step 3000), decided on data/val13's scene train side:
+#     paired +1.3 points [-0.5, +3.0] over phase 7's best, wrong objects -1.7, a new instruction 12.6
+#     against 16.0 ms (docs/training.md, Study 27).
 mkdir -p src/graspclip/assets/model
-cp training/study16-rank-mid/best/config.json training/study16-rank-mid/best/model.safetensors src/graspclip/assets/model/
-cp training/study16-rank-mid/metrics.csv src/graspclip/assets/model/training_log.csv
-# 10. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study27-distill/best/config.json training/study27-distill/best/model.safetensors src/graspclip/assets/model/
+cp training/study27-distill/metrics.csv src/graspclip/assets/model/training_log.csv
+# 12. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 11. Its second look (docs/training.md, "A second look"): the crop classifier on data/main's objects,
+# 13. Its second look (docs/training.md, "A second look"): the crop classifier on data/main's objects,
 #     the sentence map and the two weights on data/rerank's lists; shipped on data/val8's decision
 #     (paired +3.6 points [+2.4, +4.9], wrong objects -3.9).
 $G data generate --out data/rerank --scenes 600 --seed 8 --workers 2 --no-progress
 $G second-look --model src/graspclip/assets/model --objects-data data/main --lists-data data/rerank --top-k 3 --threads 2
-# 12. Does it listen? The two probes on fresh scenes, and its speed.
+# 14. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
-$PY benchmarks/bench_predict.py --threads 1 --model training/study14-rank-dose/best src/graspclip/assets/model  # beside the model before
+$PY benchmarks/bench_predict.py --threads 1 --model training/study16-rank-mid/best src/graspclip/assets/model  # beside the model before
