@@ -91,7 +91,6 @@ class GraspDecoder(nn.Module):
             out[TARGET_HEAD] = self.target(v_pred)
         return out
 
-
     def angle_rows(self, v_pred: torch.Tensor, pixels: torch.Tensor) -> torch.Tensor:
         """The angle logits (N, num_bins) at the ``pixels`` (B, h, w) bool of ``v_pred`` (B, C, h, w)."""
         return F.linear(v_pred.permute(0, 2, 3, 1)[pixels], self.angle.weight.flatten(1), self.angle.bias)
