@@ -146,6 +146,18 @@ def category_loss(logit: torch.Tensor, category: torch.Tensor) -> torch.Tensor:
     return -(share * F.log_softmax(logit, dim=1)).sum() / weight.sum()
 
 
+def grasp_pixel_terms(a_logit: torch.Tensor, a_target: torch.Tensor, w_logit: torch.Tensor, w_target: torch.Tensor,
+                      count: torch.Tensor, angle_pos_weight: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """The angle and width BCE terms at N grasp pixels, each summed and divided by ``count``: the angle's
+    averaged over its bins, its positive bins weighted by ``angle_pos_weight`` (``grasp_loss`` says why).
+    The label loss and a teacher's (``train.distill``) share them."""
+    pos_weight = torch.tensor(angle_pos_weight, dtype=a_logit.dtype, device=a_logit.device)
+    ori = F.binary_cross_entropy_with_logits(a_logit, a_target, pos_weight=pos_weight,
+                                             reduction="none").mean(dim=1).sum() / count
+    width = F.binary_cross_entropy_with_logits(w_logit, w_target, reduction="sum") / count
+    return ori, width
+
+
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], beta: float, gamma: float,
                angle_pos_weight: float, label_kernel: torch.Tensor | None = None,
                target_weight: float = 0.0, object_weight: float = 0.0,
@@ -187,11 +199,8 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     a_target = angle_rows_target(targets, grasp, a_logit.shape[1]).to(a_logit.dtype)
     if label_kernel is not None and len(a_target):
         a_target = (a_target @ label_kernel.to(a_target)).clamp(max=1.0)
-    pos_weight = torch.tensor(angle_pos_weight, dtype=q_logit.dtype, device=q_logit.device)
-    ori = F.binary_cross_entropy_with_logits(a_logit, a_target, pos_weight=pos_weight,
-                                             reduction="none").mean(dim=1).sum() / count
-    width = F.binary_cross_entropy_with_logits(at_grasps(outputs["width"]), at_grasps(targets["width"]),
-                                               reduction="sum") / count
+    ori, width = grasp_pixel_terms(a_logit, a_target, at_grasps(outputs["width"]), at_grasps(targets["width"]),
+                                   count, angle_pos_weight)
     total = beta * loc + gamma * ori + width
     parts = {"quality": loc.detach(), "angle": ori.detach(), "width": width.detach()}
     if target_weight > 0 and TARGET_HEAD in outputs:

@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..errors import GraspclipError
+from ..models.decoder import grasp_pixel_terms
 
 TEACHER_PIXEL_MIN = 0.05  # teacher quality probability from which a pixel's angle and width are targets
 MATCHED_FIELDS = ("encoder", "input_size", "map_size")  # the teacher must read the student's cached features
@@ -68,10 +69,6 @@ class Teacher:
         pixels = targets["pixels"]
         count = pixels.sum().clamp(min=1)
         quality = F.binary_cross_entropy_with_logits(outputs["quality"], targets["quality"])
-        angle_logit = student.decoder.angle_rows(outputs["v_pred"], pixels)
-        pos_weight = torch.tensor(c.angle_pos_weight, dtype=angle_logit.dtype, device=angle_logit.device)
-        angle = F.binary_cross_entropy_with_logits(angle_logit, targets["angle"], pos_weight=pos_weight,
-                                                   reduction="none").mean(dim=1).sum() / count
-        width = F.binary_cross_entropy_with_logits(outputs["width"][:, 0][pixels], targets["width"],
-                                                   reduction="sum") / count
+        angle, width = grasp_pixel_terms(student.decoder.angle_rows(outputs["v_pred"], pixels), targets["angle"],
+                                         outputs["width"][:, 0][pixels], targets["width"], count, c.angle_pos_weight)
         return self.weight * (c.beta * quality + c.gamma * angle + width)
