@@ -56,6 +56,17 @@ def test_a_student_equal_to_its_teacher_gets_no_pull_on_quality_and_width(tmp_pa
     assert other["quality"] > 1e-4 and other["width"] > 1e-4 and other["angle"] > 1e-4
 
 
+def test_a_teacher_without_its_quality_map_pulls_on_the_rectangle_only(tmp_path, tiny_loading):
+    tiny_model(seed=3, cls=GraspCLIP).save_pretrained(tmp_path / "teacher")
+    other = tiny_model(seed=4, cls=GraspCLIP)
+    grads = _head_grads(other, Teacher.load(str(tmp_path / "teacher"), other, weight=1.0, quality_weight=0.0))
+    assert grads["quality"] == 0.0 and grads["width"] > 1e-4 and grads["angle"] > 1e-4
+    half = _head_grads(other, Teacher.load(str(tmp_path / "teacher"), other, weight=1.0, quality_weight=0.5))
+    full = _head_grads(other, Teacher.load(str(tmp_path / "teacher"), other, weight=1.0))
+    assert half["quality"] == pytest.approx(full["quality"] / 2, rel=1e-5)
+    assert half["angle"] == pytest.approx(full["angle"], rel=1e-6)
+
+
 def test_the_teachers_pixels_are_its_grasp_like_ones_and_the_labelled_ones(tmp_path, tiny_loading):
     tiny_model(seed=3, cls=GraspCLIP).save_pretrained(tmp_path / "teacher")
     student = tiny_model(seed=4, cls=GraspCLIP)
@@ -104,3 +115,8 @@ def test_distill_trains_logs_its_term_and_resumes(ref, tmp_path, tiny_loading, c
 def test_distill_weight_without_a_teacher_is_refused(ref, tmp_path, capsys):
     assert main(["train", "--data", str(ref), "--out", str(tmp_path / "r"), "--distill-weight", "2"]) == 1
     assert "--distill-weight weighs the --distill term" in capsys.readouterr().err
+
+
+def test_distill_quality_weight_without_a_teacher_is_refused(ref, tmp_path, capsys):
+    assert main(["train", "--data", str(ref), "--out", str(tmp_path / "r"), "--distill-quality-weight", "0"]) == 1
+    assert "--distill-quality-weight weighs the teacher's quality map" in capsys.readouterr().err

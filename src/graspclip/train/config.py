@@ -140,6 +140,9 @@ class TrainConfig:
     reinit_lr_scale: float = _optim(1.0, range=(0, INF), help="learning rate of the --reinit modules relative to "
                                     "--lr (a fresh block in a trained model may learn faster than the rest)")
     distill_weight: float = _optim(1.0, range=(0, INF), help="weight of the --distill term beside the labels' loss")
+    distill_quality_weight: float = _optim(1.0, range=_NATURAL, help="weight of the teacher's quality map within "
+                                           "the --distill term (0: its angles and widths only, the labels alone "
+                                           "say where the grasps are)")
     seed: int = _optim(0, help="every random stream of the run")
     augment: bool = _data(False, help="flip / rotate / shift / colour jitter")
     templates: TemplateSet = _data("train", help="instruction templates to train on")
@@ -257,6 +260,8 @@ class TrainConfig:
             fail("--reinit-lr-scale sets the rate of the --reinit modules; name them with --reinit")
         if self.distill_weight != 1.0 and not self.distill:
             fail("--distill-weight weighs the --distill term; name the teacher with --distill MODEL")
+        if self.distill_quality_weight != 1.0 and not self.distill:
+            fail("--distill-quality-weight weighs the teacher's quality map; name the teacher with --distill MODEL")
         if not self.distill_weight > 0:
             fail(f"distill_weight must be > 0, got {self.distill_weight!r}")
         if not self.reinit_lr_scale > 0:

@@ -10,7 +10,8 @@ The distillation term mirrors the label loss (``models.decoder.grasp_loss``), wi
 probabilities as soft targets: beta * BCE(quality) over every pixel, and gamma * BCE(angle) +
 BCE(width) over the pixels the teacher calls grasp-like (quality probability at least
 ``TEACHER_PIXEL_MIN``) and the labelled grasp pixels. The run's loss is the label loss plus
-``distill_weight`` times this term.
+``distill_weight`` times this term; ``distill_quality_weight`` scales its quality part (at 0 the
+teacher teaches the rectangle only, and the labels alone say which pixels are grasps).
 """
 
 from __future__ import annotations
@@ -29,12 +30,13 @@ MATCHED_FIELDS = ("encoder", "input_size", "map_size")  # the teacher must read 
 class Teacher:
     """A frozen trained GraspCLIP whose output maps are the student's second target."""
 
-    def __init__(self, model: nn.Module, weight: float) -> None:
+    def __init__(self, model: nn.Module, weight: float, quality_weight: float = 1.0) -> None:
         self.model = model.eval().requires_grad_(False)
         self.weight = weight
+        self.quality_weight = quality_weight
 
     @classmethod
-    def load(cls, path: str, student: nn.Module, weight: float) -> "Teacher":
+    def load(cls, path: str, student: nn.Module, weight: float, quality_weight: float = 1.0) -> "Teacher":
         from ..models import GraspCLIP, ModelConfig
         from ..models.graspclip import CONFIG_NAME
         from ..models.serialization import check_saved_model
@@ -49,7 +51,7 @@ class Teacher:
             clash.append(f"{config.codec_obj.num_bins} angle bins (the run's model has {student.codec.num_bins})")
         if clash:
             raise GraspclipError(f"--distill {path} cannot teach this run's model: {', '.join(clash)}")
-        return cls(GraspCLIP.from_pretrained(path, encoder=student.encoder).to(student.device), weight)
+        return cls(GraspCLIP.from_pretrained(path, encoder=student.encoder).to(student.device), weight, quality_weight)
 
     @torch.no_grad()
     def targets(self, visual, text, grasp_pixels: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -64,11 +66,11 @@ class Teacher:
 
     def loss(self, student: nn.Module, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
              ) -> torch.Tensor:
-        """``distill_weight`` x (beta BCE(quality) + gamma BCE(angle) + BCE(width)) against ``targets``."""
+        """``distill_weight`` x (quality_weight beta BCE(quality) + gamma BCE(angle) + BCE(width))."""
         c = student.config
         pixels = targets["pixels"]
         count = pixels.sum().clamp(min=1)
         quality = F.binary_cross_entropy_with_logits(outputs["quality"], targets["quality"])
         angle, width = grasp_pixel_terms(student.decoder.angle_rows(outputs["v_pred"], pixels), targets["angle"],
                                          outputs["width"][:, 0][pixels], targets["width"], count, c.angle_pos_weight)
-        return self.weight * (c.beta * quality + c.gamma * angle + width)
+        return self.weight * (self.quality_weight * c.beta * quality + c.gamma * angle + width)

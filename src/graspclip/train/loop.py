@@ -195,7 +195,8 @@ class Trainer:
         return _Session(info, run_dir, model, wrap_for_training(model, info), train_ds, eval_ds, sampler,
                         steps_per_epoch, cfg.total_steps(steps_per_epoch), optimizer, features, state, resumed,
                         sparse=sparse_heads(model), saved_at=resumed, evaluated_at=resumed,
-                        teacher=Teacher.load(cfg.distill, model, cfg.distill_weight) if cfg.distill else None)
+                        teacher=Teacher.load(cfg.distill, model, cfg.distill_weight, cfg.distill_quality_weight)
+                        if cfg.distill else None)
 
     def _prepare_run_dir(self, run_dir: Path, info: DistInfo) -> None:
         """Refuse a run directory that holds another experiment; write (or refresh) config.json."""
