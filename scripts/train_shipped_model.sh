@@ -14,7 +14,8 @@
 # 16) puts the rank term on Study 10's model, which also tunes the encoder's /16 stages (tune_mid); phase 8
 # (Study 25b) trains a new one-block decoder alone under phase 7's frozen fusion; phase 9 (Study 27)
 # fine-tunes all of it with phase 7's model as the teacher (--distill); phase 10 (Study 28) continues it
-# with the teacher's term weighted twice, the shipped model since 2026-12-24.
+# with the teacher's term weighted twice; phase 11 (Study 29) continues that with the teacher teaching
+# angles and widths only, the shipped model since 2026-12-24.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 G=${GRASPCLIP:-.venv/bin/graspclip}
@@ -34,6 +35,7 @@ $G data generate --out data/val2 --scenes 200 --seed 3 --workers 2 --no-progress
 $G data generate --out data/val4 --scenes 400 --seed 6 --workers 2 --no-progress  # phase 7's decision
 $G data generate --out data/val13 --scenes 400 --seed 16 --workers 2 --no-progress  # phase 9's decision
 $G data generate --out data/val15 --scenes 400 --seed 18 --workers 2 --no-progress  # phase 10's decision
+$G data generate --out data/val17 --scenes 400 --seed 20 --workers 2 --no-progress  # phase 11's decision
 # Phases 1 and 2 were trained on the labels of the generator before 2026-12-17's dense labels
 # (commit 8a431a4 makes that data: ten labels per instance; docs/training.md, Study 4). Their runs
 # record those datasets' content hashes, so on today's data a finished phase is kept as it is, and
@@ -94,23 +96,29 @@ train_phase training/study27-distill --init training/study25b-dec1-alone/final -
 train_phase training/study28-distill2 --init training/study27-distill/final --distill training/study16-rank-mid/best \
    --distill-weight 2 --mix-data data/extra --mix-ratio 0.75 --lr 5e-5 --lr-schedule cosine --schedule-steps 3000 \
    --warmup-steps 100 --steps 3000 --seed 28 --log-every 50
-# 12. Ship phase 10's best validation checkpoint (step 1000), decided on data/val15's scene train side:
-#     paired +2.1 points [+0.7, +3.5] over phase 9's best, rectangle failures 3.6 % of the samples
-#     (docs/training.md, Study 28). Phase 9's best was shipped before it, on data/val13's decision.
+# 12. Phase 11 (Study 29): phase 10's best, the teacher for angles and widths only (its quality map
+#     left to the labels and the rank term), cosine 5e-5 -> 0 over 2000 steps, seed 29, two threads.
+train_phase training/study29-rect-only --init training/study28-distill2/best --distill training/study16-rank-mid/best \
+   --distill-weight 2 --distill-quality-weight 0 --mix-data data/extra --mix-ratio 0.75 --lr 5e-5 --lr-schedule cosine \
+   --schedule-steps 2000 --warmup-steps 100 --steps 2000 --seed 29 --log-every 50
+# 13. Ship phase 11's best validation checkpoint (step 1500), decided on data/val17's scene train side:
+#     paired +1.9 points [+0.7, +3.3] over phase 10's best, wrong objects -1.3 [-2.3, -0.3], rectangle
+#     failures 3.3 % of the samples (docs/training.md, Study 29). Phases 9 and 10 were shipped before it,
+#     on data/val13's and data/val15's decisions.
 mkdir -p src/graspclip/assets/model
-cp training/study28-distill2/best/config.json training/study28-distill2/best/model.safetensors src/graspclip/assets/model/
-cp training/study28-distill2/metrics.csv src/graspclip/assets/model/training_log.csv
-# 13. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
+cp training/study29-rect-only/best/config.json training/study29-rect-only/best/model.safetensors src/graspclip/assets/model/
+cp training/study29-rect-only/metrics.csv src/graspclip/assets/model/training_log.csv
+# 14. The report, read once: the fresh seed's scene-split test side, training and held-out templates.
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --json \
    > src/graspclip/assets/model/eval_fresh_scene.json
 $G eval --model src/graspclip/assets/model --data data/fresh --split scene --limit 1000 --templates heldout --json \
    > src/graspclip/assets/model/eval_fresh_scene_heldout.json
-# 14. Its second look (docs/training.md, "A second look"): the crop classifier on data/main's objects,
+# 15. Its second look (docs/training.md, "A second look"): the crop classifier on data/main's objects,
 #     the sentence map and the two weights on data/rerank's lists; first shipped on data/val8's decision
-#     (paired +3.6 points [+2.4, +4.9], wrong objects -3.9), kept for this model on data/val16's (seed 19:
-#     +2.4 [+1.4, +3.5], wrong objects -3.4).
+#     (paired +3.6 points [+2.4, +4.9], wrong objects -3.9), kept for this model on data/val18's (seed 21:
+#     +3.1 [+1.9, +4.4], wrong objects -3.8).
 $G data generate --out data/rerank --scenes 600 --seed 8 --workers 2 --no-progress
 $G second-look --model src/graspclip/assets/model --objects-data data/main --lists-data data/rerank --top-k 3 --threads 2
-# 15. Does it listen? The two probes on fresh scenes, and its speed.
+# 16. Does it listen? The two probes on fresh scenes, and its speed.
 $PY benchmarks/bench_language.py --cases 60
 $PY benchmarks/bench_predict.py --threads 1 --model training/study16-rank-mid/best src/graspclip/assets/model  # beside the model before
